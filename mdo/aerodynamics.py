@@ -27,8 +27,8 @@ import casadi as ca
 import numpy as np
 
 from mdo import backend as bk
-from mdo.assembly import weighted_gram
-from mdo.basis import BasisValues
+from mdo.assembly import constant, quadratic_form
+from mdo.basis import TrialSpace
 
 
 @dataclass(frozen=True)
@@ -67,14 +67,20 @@ def piston_coefficient(flight: Flight, dtn_dx: Any) -> Any:
 
 
 def aerodynamic_matrices(
-    bv: BasisValues, weight: np.ndarray, x: np.ndarray, c_hat: Any, x_ref: Any, free: bool
+    space: TrialSpace,
+    weight: np.ndarray,
+    x: np.ndarray,
+    c_hat: Any,
+    x_ref: Any,
+    free: bool,
+    shape: tuple[int, int] | None = None,
 ) -> tuple[Any, Any]:
     """K_A / q and H / q over [w_R, psi_R, a_w] (free) or a_w (clamped).
 
     Parameters
     ----------
-    bv : BasisValues
-        Trial functions at the Gauss points.
+    space : TrialSpace
+        Trial functions at the Gauss points (w and w_,x are used).
     weight, x : np.ndarray
         Gauss weights [length^2] and x of the points [length].
     c_hat : array or CasADi column
@@ -83,23 +89,26 @@ def aerodynamic_matrices(
         Rigid-body reference point x_R [length].
     free : bool
         Include the plunge and pitch rows and columns.
+    shape : (int, int) or None
+        Shape of the tensor rule of the points (``Quadrature.shape``).
     """
     c = weight * c_hat
-    KA_ee = weighted_gram(bv.phi, c, bv.phi_x)
-    H_ee = weighted_gram(bv.phi, c, bv.phi)
+    phi, phi_x = space.w_terms["phi"], space.w_terms["w_x"]
+    KA_ee = quadratic_form(phi, c, phi_x, shape)
+    H_ee = quadratic_form(phi, c, phi, shape)
     if not free:
         return KA_ee, H_ee
     arm = x - x_ref
-    ones = np.ones((len(x), 1))
+    one = constant(len(x))
     c_arm = c * arm
     force = bk.total(c)  # int C
     moment = bk.total(c_arm)  # int C (x - x_R)
     second = bk.total(c_arm * arm)  # int C (x - x_R)^2
-    f_slope = weighted_gram(ones, c, bv.phi_x)  # int C phi_j,x
-    m_slope = weighted_gram(ones, c_arm, bv.phi_x)  # int C (x - x_R) phi_j,x
-    f_disp = weighted_gram(ones, c, bv.phi)  # int C phi_j
-    m_disp = weighted_gram(ones, c_arm, bv.phi)  # int C (x - x_R) phi_j
-    n = bv.phi.shape[1]
+    f_slope = quadratic_form(one, c, phi_x, shape)  # int C phi_j,x
+    m_slope = quadratic_form(one, c_arm, phi_x, shape)  # int C (x - x_R) phi_j,x
+    f_disp = quadratic_form(one, c, phi, shape)  # int C phi_j
+    m_disp = quadratic_form(one, c_arm, phi, shape)  # int C (x - x_R) phi_j
+    n = space.n_w
     if bk.is_symbolic(c):
         zero = ca.MX(n + 2, 1)
         top = ca.horzcat(ca.vertcat(force, moment, f_disp.T), ca.vertcat(f_slope, m_slope, KA_ee))

@@ -11,13 +11,15 @@ columns), so one code path serves numbers and the symbolic graph.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
+import scipy.linalg
 
 from mdo import backend as bk
-from mdo.basis import BasisValues, TrialSpace
+from mdo.basis import Columns, Product, Term, Terms, TrialSpace
 
 #: Constitutive pairs (strain a, strain b, stiffness) of Eq. (13): psi_D^T D psi_D
 #: + psi_A^T A psi_A, each symmetric entry listed once.
@@ -48,6 +50,64 @@ def weighted_gram(Ba: np.ndarray, c: Any, Bb: np.ndarray) -> Any:
     return Ba.T @ (c * Bb)
 
 
+def _product_gram(a: Product, c: np.ndarray, b: Product, shape: tuple[int, int]) -> np.ndarray:
+    """a^T diag(c) b of two tensor-product column sets on a tensor grid (real c).
+
+    Sum factorisation: G[(k, i), (l, j)] = sum_y Va_k Vb_l sum_x c U_a,i U_b,j,
+    two matrix products of cost n_y n_x p_a p_b + n_y p_a p_b q_a q_b instead
+    of n_y n_x p_a q_a p_b q_b.
+    """
+    ny, nx = shape
+    Ua, Ub, Va, Vb = a.U[:nx], b.U[:nx], a.V[::nx], b.V[::nx]
+    pa, pb, qa, qb = Ua.shape[1], Ub.shape[1], Va.shape[1], Vb.shape[1]
+    UU = (Ua[:, :, None] * Ub[:, None, :]).reshape(nx, pa * pb)
+    VV = (Va[:, :, None] * Vb[:, None, :]).reshape(ny, qa * qb)
+    G = (c.reshape(ny, nx) @ UU).T @ VV  # [(i, j), (k, l)]
+    return G.reshape(pa, pb, qa, qb).transpose(2, 0, 3, 1).reshape(qa * pa, qb * pb)
+
+
+def gram(a: Columns, c: np.ndarray, b: Columns, shape: tuple[int, int]) -> np.ndarray:
+    """a^T diag(c) b of two column sets at the points of a tensor rule of ``shape``.
+
+    ``c`` is real or complex (then split into two real products), one value per
+    point; two tensor products are integrated by sum factorisation, anything
+    else from the columns at the points.
+    """
+    c = np.asarray(c).reshape(-1)
+    if np.iscomplexobj(c):
+        return gram(a, c.real, b, shape) + 1j * gram(a, c.imag, b, shape)
+    if isinstance(a, Product) and isinstance(b, Product):
+        return _product_gram(a, c, b, shape)
+    return a.dense().T @ (c[:, None] * b.dense())
+
+
+def _dense_sum(terms: Terms) -> np.ndarray:
+    """The sum of terms over one group, offset 0, at the points."""
+    return sum(np.reshape(t.factor, (-1, 1)) * t.columns.dense() for t in terms)
+
+
+def quadratic_form(terms_a: Terms, c: Any, terms_b: Terms, shape: tuple[int, int] | None) -> Any:
+    """A^T diag(c) B for A, B the sums of ``terms_a``, ``terms_b`` (one group each).
+
+    Numeric c on a tensor rule (``shape``): one sum-factorised ``gram`` per
+    pair of terms; otherwise (CasADi c, or points without a tensor structure)
+    the dense sums and ``weighted_gram``.
+    """
+    if bk.is_symbolic(c) or shape is None:
+        return weighted_gram(_dense_sum(terms_a), c, _dense_sum(terms_b))
+    return sum(
+        gram(ta.columns, c * (ta.factor * tb.factor), tb.columns, shape)
+        for ta in terms_a
+        for tb in terms_b
+    )
+
+
+def constant(points: int) -> Terms:
+    """The constant function 1 as a one-column combination."""
+    ones = np.ones((points, 1))
+    return (Term("1", 0, Product(ones, ones), 1.0),)
+
+
 def _blocks_to_matrix(blocks: dict[tuple[int, int], Any], sizes: list[int], symbolic: bool) -> Any:
     """Assemble a grid of blocks from the upper ones (i <= j); lower = transposes."""
     rows = []
@@ -71,22 +131,20 @@ def _add(blocks: dict[tuple[int, int], Any], i: int, j: int, g: Any) -> None:
     blocks[(i, j)] = blocks[(i, j)] + g if (i, j) in blocks else g
 
 
-def elastic_stiffness(
-    space: TrialSpace, weight: np.ndarray, D: dict[str, Any], A: dict[str, Any]
-) -> Any:
-    """Elastic stiffness of the plate over the groups of ``space``, Eq. (23b-g).
+def _constitutive_pairs(weight: np.ndarray, D: dict[str, Any], A: dict[str, Any]) -> list:
+    """(strain a, strain b, W_g x stiffness) of each entry of ``PAIRS``."""
+    stiff = {"D": D, "A": A}
+    return [(a, b, weight * stiff[kind][key]) for a, b, kind, key in PAIRS]
 
-    Derived from V = 1/2 integral (psi_D^T D psi_D + psi_A^T A psi_A) dx dy,
-    Eq. (13), with the strains of the trial space written as sums over the
-    degree-of-freedom groups; symmetric, of order ``space.size``.
-    """
+
+def _dense_stiffness(space: TrialSpace, pairs: list) -> Any:
+    """Stiffness from the dense strain blocks: one ``weighted_gram`` per strain pair
+    and pair of groups (numbers or CasADi symbols)."""
     index = {name: i for i, (name, _) in enumerate(space.groups)}
     sizes = [n for _, n in space.groups]
-    stiff = {"D": D, "A": A}
-    symbolic = any(bk.is_symbolic(v) for v in list(D.values()) + list(A.values()))
+    symbolic = any(bk.is_symbolic(c) for _, _, c in pairs)
     blocks: dict[tuple[int, int], Any] = {}
-    for a, b, kind, key in PAIRS:
-        c = weight * stiff[kind][key]
+    for a, b, c in pairs:
         for ga, Ba in space.strains[a].items():
             for gb, Bb in space.strains[b].items():
                 i, j = index[ga], index[gb]
@@ -99,17 +157,188 @@ def elastic_stiffness(
                     _add(blocks, i, j, g)
                 if a != b and j <= i:
                     _add(blocks, j, i, g.T)
-    K = _blocks_to_matrix(blocks, sizes, symbolic)
-    return 0.5 * (K + K.T)
+    return _blocks_to_matrix(blocks, sizes, symbolic)
+
+
+@dataclass(frozen=True)
+class _Block:
+    """The integrals of a plan that land in one block S[rows, cols] of the stiffness.
+
+    Each is a^T diag(v) b of two tensor products of the same dimensions
+    (p_a, p_b, q_a, q_b); ``UU`` stacks their xi tables U_a x U_b, (count, n_xi,
+    p_a p_b), and ``VV`` their eta tables V_a x V_b, (count n_eta, q_a q_b), so
+    that the block is two matrix products for any number of integrals.
+    """
+
+    rows: slice
+    cols: slice
+    dims: tuple[int, int, int, int]
+    integrals: np.ndarray
+    UU: np.ndarray
+    VV: np.ndarray
+
+
+@dataclass(frozen=True)
+class StiffnessPlan:
+    """The design-independent part of the sum-factorised stiffness of a trial space.
+
+    With strain_a = sum_r T_ar R_r (``TrialSpace.strain_terms``: tensor-product
+    reference columns R_r times point factors T_ar),
+    K = sum_{r, r'} R_r^T diag(v_rr') R_r' with v_rr' = sum_ab T_ar W D_ab T_br'
+    = v_r'r, so only r <= r' is integrated: K = S + S^T, S holding each such
+    integral once (half of it when r = r'). The plan lists, for each
+    constitutive pair (a, b) of ``PAIRS``, the geometric factors T_ar T_br' of
+    the integrals it feeds, so that a design needs only
+    v = sum_ab (W D_ab) x factors and the blocks.
+
+    Attributes
+    ----------
+    feeds : tuple of (np.ndarray, np.ndarray)
+        Per entry of ``PAIRS``: indices of the integrals it feeds and their
+        factors (len, points).
+    blocks : tuple of _Block
+        The integrals grouped by the block of S they land in.
+    count : int
+        Number of integrals.
+    shape : (int, int)
+        Shape of the tensor rule.
+    size : int
+        Order of K.
+    """
+
+    feeds: tuple[tuple[np.ndarray, np.ndarray], ...]
+    blocks: tuple[_Block, ...]
+    count: int
+    shape: tuple[int, int]
+    size: int
+
+
+def factored(space: TrialSpace) -> bool:
+    """True when every strain term of ``space`` is a tensor product (sum factorisation applies)."""
+    return all(isinstance(t.columns, Product) for v in space.strain_terms.values() for t in v)
+
+
+def stiffness_plan(space: TrialSpace, shape: tuple[int, int]) -> StiffnessPlan:
+    """The ``StiffnessPlan`` of a ``factored`` space on a tensor rule of ``shape``
+    (memoised on the space)."""
+    memo_key = ("stiffness", shape)
+    if memo_key in space.memo:
+        return space.memo[memo_key]
+    offsets, start = {}, 0
+    for group, n in space.groups:
+        offsets[group], start = start, start + n
+    index: dict[tuple[str, int, int], int] = {}
+    terms: list[Term] = []
+    pair_index: dict[tuple[int, int], int] = {}
+
+    def number(t: Term) -> int:
+        if t.key not in index:
+            index[t.key] = len(terms)
+            terms.append(t)
+        return index[t.key]
+
+    feeds = []
+    points = space.points
+    for a, b, _, _ in PAIRS:
+        acc: dict[int, np.ndarray] = {}
+        ordered = [(ta, tb) for ta in space.strain_terms[a] for tb in space.strain_terms[b]]
+        if a != b:
+            ordered += [(tb, ta) for ta, tb in ordered]
+        for ta, tb in ordered:
+            i, j = number(ta), number(tb)
+            if i > j:
+                continue  # the mirrored ordered pair (j, i) carries the same coefficient
+            k = pair_index.setdefault((i, j), len(pair_index))
+            f = np.broadcast_to(ta.factor * tb.factor * (0.5 if i == j else 1.0), (points,))
+            acc[k] = acc[k] + f if k in acc else np.array(f, dtype=float)
+        rows = np.array(sorted(acc), dtype=int)
+        feeds.append((rows, np.array([acc[k] for k in rows]).reshape(len(rows), points)))
+    grouped: dict[tuple[int, int], list[tuple[int, Product, Product]]] = {}
+    for (i, j), k in pair_index.items():
+        ta, tb = terms[i], terms[j]
+        start_a, start_b = offsets[ta.group] + ta.offset, offsets[tb.group] + tb.offset
+        if start_a > start_b:  # b^T diag(v) a = G^T lands in the transposed block
+            ta, tb, start_a, start_b = tb, ta, start_b, start_a
+        grouped.setdefault((start_a, start_b), []).append((k, ta.columns, tb.columns))
+    ny, nx = shape
+    blocks = []
+    for (start_a, start_b), items in grouped.items():
+        a0, b0 = items[0][1], items[0][2]
+        dims = (a0.U.shape[1], b0.U.shape[1], a0.V.shape[1], b0.V.shape[1])
+        UU = [(a.U[:nx, :, None] * b.U[:nx, None, :]).reshape(nx, -1) for _, a, b in items]
+        VV = [(a.V[::nx, :, None] * b.V[::nx, None, :]).reshape(ny, -1) for _, a, b in items]
+        blocks.append(
+            _Block(
+                slice(start_a, start_a + a0.width),
+                slice(start_b, start_b + b0.width),
+                dims,
+                np.array([k for k, _, _ in items]),
+                np.stack(UU),
+                np.concatenate(VV),
+            )
+        )
+    plan = StiffnessPlan(tuple(feeds), tuple(blocks), len(pair_index), shape, space.size)
+    space.memo[memo_key] = plan
+    return plan
+
+
+def _block_integral(block: _Block, v: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Sum over the integrals of ``block`` of a^T diag(v_k) b (real v: (count, points))."""
+    pa, pb, qa, qb = block.dims
+    C = v[block.integrals].reshape(len(block.integrals), *shape)
+    A = np.matmul(C, block.UU).reshape(-1, pa * pb)  # (count n_eta, p_a p_b)
+    G = A.T @ block.VV  # [(i, j), (k, l)]
+    return G.reshape(pa, pb, qa, qb).transpose(2, 0, 3, 1).reshape(qa * pa, qb * pb)
+
+
+def _factored_stiffness(space: TrialSpace, pairs: list, shape: tuple[int, int]) -> np.ndarray:
+    """Stiffness by sum factorisation through the ``stiffness_plan`` of ``space`` (numbers)."""
+    plan = stiffness_plan(space, shape)
+    cs = [np.broadcast_to(c, (space.points,)) for _, _, c in pairs]
+    dtype = np.result_type(*cs)
+    v = np.zeros((plan.count, space.points), dtype=dtype)
+    for (rows, factors), c in zip(plan.feeds, cs, strict=True):
+        v[rows] += factors * c
+    S = np.zeros((plan.size, plan.size), dtype=dtype)
+    parts = ((1.0, v.real), (1j, v.imag)) if np.iscomplexobj(v) else ((1.0, v),)
+    for unit, part in parts:
+        for block in plan.blocks:
+            S[block.rows, block.cols] += unit * _block_integral(block, part, shape)
+    return S + S.T
+
+
+def elastic_stiffness(
+    space: TrialSpace,
+    weight: np.ndarray,
+    D: dict[str, Any],
+    A: dict[str, Any],
+    shape: tuple[int, int] | None = None,
+) -> Any:
+    """Elastic stiffness of the plate over the groups of ``space``, Eq. (23b-g).
+
+    Derived from V = 1/2 integral (psi_D^T D psi_D + psi_A^T A psi_A) dx dy,
+    Eq. (13), with the strains of the trial space written as sums over the
+    degree-of-freedom groups; symmetric, of order ``space.size``. Numbers on a
+    tensor rule of ``shape`` are integrated by sum factorisation
+    (``_factored_stiffness``), CasADi symbols from the dense strain blocks;
+    both give the same matrix.
+    """
+    pairs = _constitutive_pairs(weight, D, A)
+    symbolic = any(bk.is_symbolic(c) for _, _, c in pairs)
+    if shape is None or symbolic or not factored(space):
+        K = _dense_stiffness(space, pairs)
+        return 0.5 * (K + K.T)
+    return _factored_stiffness(space, pairs, shape)
 
 
 def mass_matrix(
-    bv: BasisValues,
+    space: TrialSpace,
     weight: np.ndarray,
     x: np.ndarray,
     m: Any,
     rigid: tuple[Any, Any, Any] | None,
     x_ref: Any,
+    shape: tuple[int, int] | None = None,
 ) -> Any:
     """Mass matrix over [w_R, psi_R, a_w] (Eq. 21), or over a_w when clamped.
 
@@ -117,8 +346,8 @@ def mass_matrix(
 
     Parameters
     ----------
-    bv : BasisValues
-        Trial functions at the Gauss points.
+    space : TrialSpace
+        Trial functions at the Gauss points (w is used).
     weight, x : np.ndarray
         Gauss weights [length^2] and x of the points [length].
     m : float, array or CasADi column
@@ -128,16 +357,19 @@ def mass_matrix(
         None for a clamped root.
     x_ref : float or CasADi scalar
         x_R, the rigid-body reference point [length].
+    shape : (int, int) or None
+        Shape of the tensor rule of the points (``Quadrature.shape``).
     """
     wm = weight * m
-    M_ww = weighted_gram(bv.phi, wm, bv.phi)
+    phi = space.w_terms["phi"]
+    M_ww = quadratic_form(phi, wm, phi, shape)
     if rigid is None:
         return M_ww
     m_f, i_f, x_f = rigid
     arm = x - x_ref
-    ones = np.ones((len(x), 1))
-    row_plunge = weighted_gram(ones, wm, bv.phi)
-    row_pitch = weighted_gram(ones, wm * arm, bv.phi)
+    one = constant(len(x))
+    row_plunge = quadratic_form(one, wm, phi, shape)
+    row_pitch = quadratic_form(one, wm * arm, phi, shape)
     total = m_f + bk.total(wm)
     first = m_f * (x_f - x_ref) + bk.total(wm * arm)
     second = i_f + m_f * (x_f - x_ref) ** 2 + bk.total(wm * arm * arm)
@@ -167,12 +399,21 @@ def condense(K: Any, n_kept: int) -> Any:
 
     K_c = K_rr - K_rp K_pp^-1 K_pr, with r the first ``n_kept`` coordinates.
     The condensed stiffness gives exactly the finite eigenvalues of the full
-    singular-mass problem.
+    singular-mass problem. A real positive-definite K_pp is factored by
+    Cholesky (K_c = K_rr - X^T X, X = L^-1 K_pr), anything else by LU.
     """
     K_rr, K_rp, K_pp = K[:n_kept, :n_kept], K[:n_kept, n_kept:], K[n_kept:, n_kept:]
     if bk.is_symbolic(K):
         X = ca.solve(K_pp, K_rp.T, "lapacklu", {})
         Kc = K_rr - ca.mtimes(K_rp, X)
+    elif np.isrealobj(K):
+        try:
+            L = scipy.linalg.cholesky(K_pp, lower=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            Kc = K_rr - K_rp @ np.linalg.solve(K_pp, K_rp.T)
+        else:
+            X = scipy.linalg.solve_triangular(L, K_rp.T, lower=True, check_finite=False)
+            Kc = K_rr - X.T @ X
     else:
         Kc = K_rr - K_rp @ np.linalg.solve(K_pp, K_rp.T)
     return 0.5 * (Kc + Kc.T)

@@ -27,7 +27,8 @@ matrices the stiffness assembly needs over the degrees of freedom grouped as
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.polynomial import legendre as npleg
@@ -141,6 +142,97 @@ STRAIN_NAMES = ("kx", "ky", "kxy", "gyz", "gxz")
 Blocks = dict[str, np.ndarray]
 
 
+@dataclass(frozen=True, eq=False)
+class Product:
+    """Trial-function columns U_i(xi) V_k(eta) at points, column k p + i (i fastest).
+
+    Attributes
+    ----------
+    U : np.ndarray
+        (points, p): values of p functions of xi alone.
+    V : np.ndarray
+        (points, q): values of q functions of eta alone.
+
+    On a tensor grid of points the integrals of products of two such column
+    sets factor into one-dimensional sums (``assembly.gram``).
+    """
+
+    U: np.ndarray
+    V: np.ndarray
+
+    @property
+    def width(self) -> int:
+        """Number of columns, p q."""
+        return self.U.shape[1] * self.V.shape[1]
+
+    def dense(self) -> np.ndarray:
+        """The columns at the points, (points, p q)."""
+        return _outer(self.U, self.V)
+
+
+@dataclass(frozen=True, eq=False)
+class Dense:
+    """Trial-function columns given by their values at the points, (points, m)."""
+
+    B: np.ndarray
+
+    @property
+    def width(self) -> int:
+        """Number of columns."""
+        return self.B.shape[1]
+
+    def dense(self) -> np.ndarray:
+        """The columns at the points."""
+        return self.B
+
+
+Columns = Product | Dense
+
+
+@dataclass(frozen=True)
+class Term:
+    """factor(point) * columns, placed in ``group`` from column ``offset`` on.
+
+    A strain (or a field) is a sum of terms: reference derivatives of the trial
+    functions (``columns``, shared between strains) times the coefficients of
+    the map to physical derivatives (``factor``: a float or one value per point).
+    """
+
+    group: str
+    offset: int
+    columns: Columns
+    factor: float | np.ndarray
+
+    @property
+    def key(self) -> tuple[str, int, int]:
+        """Identity of the columns and their place (terms with equal keys share an integral)."""
+        return (self.group, self.offset, id(self.columns))
+
+
+Terms = tuple[Term, ...]
+
+
+def _terms(group: str, offset: int, *pairs: tuple[Columns, float | np.ndarray]) -> Terms:
+    """Terms of one group from (columns, factor) pairs."""
+    return tuple(Term(group, offset, cols, f) for cols, f in pairs)
+
+
+def _scaled(terms: Terms, k: float) -> Terms:
+    """The terms times a constant."""
+    return tuple(Term(t.group, t.offset, t.columns, k * t.factor) for t in terms)
+
+
+def dense_blocks(terms: Terms, sizes: dict[str, int], points: int) -> Blocks:
+    """The sum of ``terms`` at the points, one (points, group size) block per group."""
+    out: Blocks = {}
+    for t in terms:
+        block = out.setdefault(t.group, np.zeros((points, sizes[t.group])))
+        cols = t.columns.dense()
+        factor = np.reshape(t.factor, (-1, 1)) if np.ndim(t.factor) else t.factor
+        block[:, t.offset : t.offset + cols.shape[1]] += factor * cols
+    return out
+
+
 @dataclass(frozen=True)
 class EdgeLayers:
     """Decay lengths l = sqrt(D66 / A_nn) of the free-edge shear layers [length].
@@ -174,22 +266,29 @@ class TrialSpace:
         Degree-of-freedom groups in coordinate order, w first: ``("w", n_w)``
         then ``("px", n), ("py", n)`` (legendre, qcf: psi_x, psi_y) or
         ``("gx", n_g), ("gy", n_g)`` (tensor: the shear strains gxz, gyz).
-    w : BasisValues
-        w functions and their physical x, y derivatives, (points, n_w).
-    strains : dict
-        Strain name (``STRAIN_NAMES``) -> blocks over the groups: the strain at
-        the points is sum_g blocks[g] @ a_g.
-    rotations : dict
-        ``"psi_x"``, ``"psi_y"`` -> blocks: the rotation fields at the points.
+    w_terms : dict
+        ``"phi"``, ``"w_x"``, ``"w_y"`` -> terms over the group ``"w"``: w and its
+        physical x, y derivatives.
+    strain_terms : dict
+        Strain name (``STRAIN_NAMES``) -> terms over the groups: the strain at
+        the points is the sum of the terms applied to the coordinates.
+    rotation_terms : dict
+        ``"psi_x"``, ``"psi_y"`` -> terms: the rotation fields.
+    points : int
+        Number of points.
     description : str
         Human-readable size, e.g. ``"tensor 6 x 8"``.
+    memo : dict
+        Tables that assembly derives once from the space (e.g. its stiffness plan).
     """
 
     groups: tuple[tuple[str, int], ...]
-    w: BasisValues
-    strains: dict[str, Blocks]
-    rotations: dict[str, Blocks]
+    w_terms: dict[str, Terms]
+    strain_terms: dict[str, Terms]
+    rotation_terms: dict[str, Terms]
+    points: int
     description: str
+    memo: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def n_w(self) -> int:
@@ -201,22 +300,44 @@ class TrialSpace:
         """Number of elastic degrees of freedom before condensation."""
         return sum(n for _, n in self.groups)
 
+    def blocks(self, terms: Terms) -> Blocks:
+        """``terms`` at the points as dense blocks over the groups."""
+        return dense_blocks(terms, dict(self.groups), self.points)
+
+    @cached_property
+    def w(self) -> BasisValues:
+        """w functions and their physical x, y derivatives at the points, (points, n_w)."""
+        return BasisValues(*(self.blocks(self.w_terms[k])["w"] for k in ("phi", "w_x", "w_y")))
+
+    @cached_property
+    def strains(self) -> dict[str, Blocks]:
+        """Strain name -> dense blocks over the groups (sum_g blocks[g] @ a_g)."""
+        return {k: self.blocks(v) for k, v in self.strain_terms.items()}
+
+    @cached_property
+    def rotations(self) -> dict[str, Blocks]:
+        """``"psi_x"``, ``"psi_y"`` -> dense blocks over the groups."""
+        return {k: self.blocks(v) for k, v in self.rotation_terms.items()}
+
 
 def _polynomial_space(
     planform: Planform, basis: str, n: int, xi: np.ndarray, eta: np.ndarray
 ) -> TrialSpace:
     """legendre / qcf: the same n functions for w, psi_x and psi_y (Eq. 19)."""
     bv = evaluate_basis(planform, basis, n, xi, eta)
-    zero = np.zeros_like(bv.phi)
+    f, f_x, f_y = Dense(bv.phi), Dense(bv.phi_x), Dense(bv.phi_y)
     strains = {
-        "kx": {"px": bv.phi_x},
-        "ky": {"py": bv.phi_y},
-        "kxy": {"px": bv.phi_y, "py": bv.phi_x},
-        "gyz": {"w": bv.phi_y, "py": bv.phi},
-        "gxz": {"w": bv.phi_x, "px": bv.phi},
+        "kx": _terms("px", 0, (f_x, 1.0)),
+        "ky": _terms("py", 0, (f_y, 1.0)),
+        "kxy": _terms("px", 0, (f_y, 1.0)) + _terms("py", 0, (f_x, 1.0)),
+        "gyz": _terms("w", 0, (f_y, 1.0)) + _terms("py", 0, (f, 1.0)),
+        "gxz": _terms("w", 0, (f_x, 1.0)) + _terms("px", 0, (f, 1.0)),
     }
-    rotations = {"psi_x": {"px": bv.phi, "py": zero}, "psi_y": {"py": bv.phi, "px": zero}}
-    return TrialSpace((("w", n), ("px", n), ("py", n)), bv, strains, rotations, f"{basis} n = {n}")
+    w = {"phi": _terms("w", 0, (f, 1.0)), "w_x": _terms("w", 0, (f_x, 1.0))}
+    w["w_y"] = _terms("w", 0, (f_y, 1.0))
+    rotations = {"psi_x": _terms("px", 0, (f, 1.0)), "psi_y": _terms("py", 0, (f, 1.0))}
+    groups = (("w", n), ("px", n), ("py", n))
+    return TrialSpace(groups, w, strains, rotations, len(xi), f"{basis} n = {n}")
 
 
 def _legendre_1d(count: int, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -235,6 +356,72 @@ def _legendre_1d(count: int, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
 def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise outer product: (points, na), (points, nb) -> (points, na * nb), a fastest."""
     return (b[:, :, None] * a[:, None, :]).reshape(len(a), -1)
+
+
+Pairs = tuple[tuple[Columns, float | np.ndarray], ...]
+
+
+def _edge_layer_terms(
+    planform: Planform,
+    layers: EdgeLayers,
+    Xg: tuple[np.ndarray, np.ndarray],
+    Yg: tuple[np.ndarray, np.ndarray],
+    xi: np.ndarray,
+    eta: np.ndarray,
+) -> dict[str, list[tuple[int, Pairs, Pairs, Pairs]]]:
+    """Shear-layer functions and their physical x, y derivatives, per enriched gamma.
+
+    gamma_y gets eta P_k(2 eta - 1) E(xi, eta), E = exp(-d / l), along the
+    leading and trailing edges (d the distance from the edge), gamma_x gets
+    P_i(2 xi - 1) eta E along the tip; ``Xg``, ``Yg`` are (values, derivative)
+    of the chordwise P_i and of eta P_k. Each is a tensor product times the
+    point factor E, so that it integrates by sum factorisation like the
+    polynomials. Returns, per group, (width, value, x-derivative, y-derivative)
+    as (columns, factor) pairs.
+    """
+    s, e = planform.semi_span, planform.e
+    c = planform.chord(eta)
+    xi_y = planform.dxi_dy(xi, eta)
+    ones = np.ones((len(xi), 1))
+    out: dict[str, list[tuple[int, Pairs, Pairs, Pairs]]] = {"gx": [], "gy": []}
+    for side, ell in (("leading", layers.leading), ("trailing", layers.trailing)):
+        if ell is None:
+            continue
+        (l0, l1), u = ell, (xi if side == "leading" else 1.0 - xi)
+        ell_eta = l0 + (l1 - l0) * eta
+        kappa = c / ell_eta  # chord / decay length
+        kappa_eta = (e * s * ell_eta - c * (l1 - l0)) / ell_eta**2
+        E = np.exp(-u * kappa)
+        E_xi = (-kappa if side == "leading" else kappa) * E
+        E_eta = -u * kappa_eta * E
+        Y0, Y1 = Product(ones, Yg[0]), Product(ones, Yg[1])
+        out["gy"].append(
+            (
+                Y0.width,
+                ((Y0, E),),
+                ((Y0, E_xi / c),),
+                ((Y0, E_xi * xi_y + E_eta / s), (Y1, E / s)),
+            )
+        )
+    if layers.tip is not None:
+        l0, l1 = layers.tip
+        ell_xi = l0 + (l1 - l0) * xi
+        mu = s / ell_xi
+        mu_xi = -s * (l1 - l0) / ell_xi**2
+        F = np.exp(-(1.0 - eta) * mu)
+        E = eta * F  # eta times the layer
+        E_xi = -(1.0 - eta) * mu_xi * E
+        E_eta = (1.0 + eta * mu) * F
+        X0, X1 = Product(Xg[0], ones), Product(Xg[1], ones)
+        out["gx"].append(
+            (
+                X0.width,
+                ((X0, E),),
+                ((X1, E / c), (X0, E_xi / c)),
+                ((X1, E * xi_y), (X0, E_xi * xi_y + E_eta / s)),
+            )
+        )
+    return out
 
 
 def tensor_space(
@@ -256,17 +443,23 @@ def tensor_space(
     psi_y = 0 needs gamma_y = w_,y on the root, which a lift adds to gamma_y for
     each w function: L_ik = X_i(xi) Y_k'(0) / s (constant in eta).
     The curvatures then contain the second derivatives of w, through the
-    trapezoid map x = LE(y) + xi c(y), y = s eta.
+    trapezoid map x = LE(y) + xi c(y), y = s eta:
+
+        w_,x = f_xi / c,   w_,y = f_xi xi_y + f_eta / s,   w_,xx = f_xixi / c^2,
+        w_,xy = (f_xixi xi_y + f_xieta / s) / c - f_xi e / c^2,
+        w_,yy = f_xixi xi_y^2 + 2 f_xieta xi_y / s + f_xi xi_yy + f_etaeta / s^2,
+
+    each reference derivative f_.. a tensor product (``Product``) and each
+    coefficient a function of the point, so that every strain is a short sum
+    of ``Term`` s.
 
     A Mindlin plate has a boundary layer along each free edge, of width
     l = sqrt(D66 / A_nn) (h / sqrt(12 kappa) for an isotropic plate), in which
     the twisting moment relaxes to zero; no polynomial of moderate degree
     resolves it on a thin plate, and the plate is then too stiff in torsion
     (0.4 % on a 58:1 steel strip). ``edge_layers`` adds, for each edge that
-    has one, the layer functions themselves: gamma_y gets
-    eta P_k(2 eta - 1) exp(-d / l) with d the distance from the leading (or
-    trailing) edge, k < q_g, and gamma_x gets eta P_i(2 xi - 1) exp(-d / l)
-    with d the distance from the tip, i < p_g (l linear along each edge).
+    has one, the layer functions themselves (``_edge_layer_terms``), after
+    the polynomial columns of the gamma they enrich.
 
     Parameters
     ----------
@@ -285,80 +478,67 @@ def tensor_space(
     eta = np.asarray(eta, dtype=float)
     p, q = degrees
     s, e = planform.semi_span, planform.e
-    c = planform.chord(eta)[:, None]
-    xi_y = planform.dxi_dy(xi, eta)[:, None]
+    c = planform.chord(eta)
+    xi_y = planform.dxi_dy(xi, eta)
     xi_yy = -2.0 * e * xi_y / c
     # w: X(xi) Y(eta), Y = eta Q(2 eta - 1)
     X, X1, X2 = _legendre_1d(p, xi)
     Q, Q1, Q2 = _legendre_1d(q, eta)
     e_ = eta[:, None]
     Y, Y1, Y2 = e_ * Q, Q + e_ * Q1, 2.0 * Q1 + e_ * Q2
-    f = _outer(X, Y)
-    f_xi, f_eta = _outer(X1, Y), _outer(X, Y1)
-    f_xixi, f_xieta, f_etaeta = _outer(X2, Y), _outer(X1, Y1), _outer(X, Y2)
-    w_x = f_xi / c
-    w_y = f_xi * xi_y + f_eta / s
-    w_xx = f_xixi / c**2
-    w_xy = (f_xixi * xi_y + f_xieta / s) / c - f_xi * e / c**2
-    w_yy = f_xixi * xi_y**2 + 2.0 * f_xieta * xi_y / s + f_xi * xi_yy + f_etaeta / s**2
+    f, f_xi, f_eta = Product(X, Y), Product(X1, Y), Product(X, Y1)
+    f_xixi, f_xieta, f_etaeta = Product(X2, Y), Product(X1, Y1), Product(X, Y2)
+    w_x = _terms("w", 0, (f_xi, 1.0 / c))
+    w_y = _terms("w", 0, (f_xi, xi_y), (f_eta, 1.0 / s))
+    w_xx = _terms("w", 0, (f_xixi, 1.0 / c**2))
+    w_xy = _terms("w", 0, (f_xixi, xi_y / c), (f_xieta, 1.0 / (s * c)), (f_xi, -e / c**2))
+    w_yy = _terms(
+        "w", 0, (f_xixi, xi_y**2), (f_xieta, 2.0 * xi_y / s), (f_xi, xi_yy), (f_etaeta, 1 / s**2)
+    )
     # lift of gamma_y: Y_k'(0) = Q_k(-1) = (-1)^k
-    sign = np.array([(-1.0) ** k for k in range(q)])
-    lift_x = _outer(X, np.ones((len(eta), 1)) * sign[None, :]) / s
-    lift_x1 = _outer(X1, np.ones((len(eta), 1)) * sign[None, :]) / s
-    L, L_x, L_y = lift_x, lift_x1 / c, lift_x1 * xi_y
+    sign = np.ones((len(eta), 1)) * np.array([(-1.0) ** k for k in range(q)])[None, :]
+    lift, lift_xi = Product(X, sign), Product(X1, sign)
+    L = _terms("w", 0, (lift, 1.0 / s))
+    L_x = _terms("w", 0, (lift_xi, 1.0 / (s * c)))
+    L_y = _terms("w", 0, (lift_xi, xi_y / s))
     # shear strain functions: eta P_i(2 xi - 1) P_k(2 eta - 1)
     pg, qg = shear_degrees
     Xg, Xg1, _ = _legendre_1d(pg, xi)
     Qg, Qg1, _ = _legendre_1d(qg, eta)
     Yg, Yg1 = e_ * Qg, Qg + e_ * Qg1
-    g = _outer(Xg, Yg)
-    g_xi, g_eta = _outer(Xg1, Yg), _outer(Xg, Yg1)
-    g_x, g_y = g_xi / c, g_xi * xi_y + g_eta / s
-    gx_v, gx_x, gx_y = g, g_x, g_y
-    gy_v, gy_x, gy_y = g, g_x, g_y
-    ones = np.ones((len(xi), 1))
-    layers = edge_layers or EdgeLayers(None, None, None)
-    for side, ell in (("leading", layers.leading), ("trailing", layers.trailing)):
-        if ell is None:
-            continue  # gamma_y layers along the leading and trailing edges
-        (l0, l1), u = ell, (xi if side == "leading" else 1.0 - xi)[:, None]
-        ell_eta = l0 + (l1 - l0) * e_
-        kappa = c / ell_eta  # chord / decay length
-        kappa_eta = (e * s * ell_eta - c * (l1 - l0)) / ell_eta**2
-        E = np.exp(-u * kappa)
-        E_xi = (-kappa if side == "leading" else kappa) * E
-        E_eta = -u * kappa_eta * E
-        b = _outer(ones, Yg) * E
-        b_xi, b_eta = _outer(ones, Yg) * E_xi, _outer(ones, Yg1) * E + _outer(ones, Yg) * E_eta
-        gy_v = np.hstack([gy_v, b])
-        gy_x = np.hstack([gy_x, b_xi / c])
-        gy_y = np.hstack([gy_y, b_xi * xi_y + b_eta / s])
-    if layers.tip is not None:  # gamma_x layer along the tip
-        l0, l1 = layers.tip
-        ell_xi = l0 + (l1 - l0) * xi[:, None]
-        mu = s / ell_xi
-        mu_xi = -s * (l1 - l0) / ell_xi**2
-        E = np.exp(-(1.0 - e_) * mu)
-        E_xi, E_eta = -(1.0 - e_) * mu_xi * E, mu * E
-        b = _outer(Xg, e_ * E)
-        b_xi = _outer(Xg1, e_ * E) + _outer(Xg, e_ * E_xi)
-        b_eta = _outer(Xg, E + e_ * E_eta)
-        gx_v = np.hstack([gx_v, b])
-        gx_x = np.hstack([gx_x, b_xi / c])
-        gx_y = np.hstack([gx_y, b_xi * xi_y + b_eta / s])
+    g, g_xi, g_eta = Product(Xg, Yg), Product(Xg1, Yg), Product(Xg, Yg1)
+    layers = _edge_layer_terms(
+        planform, edge_layers or EdgeLayers(None, None, None), (Xg, Xg1), (Yg, Yg1), xi, eta
+    )
+    gamma: dict[str, dict[str, Terms]] = {}
+    widths = {}
+    for name in ("gx", "gy"):
+        v = _terms(name, 0, (g, 1.0))
+        v_x = _terms(name, 0, (g_xi, 1.0 / c))
+        v_y = _terms(name, 0, (g_xi, xi_y), (g_eta, 1.0 / s))
+        offset = g.width
+        for width, b, b_x, b_y in layers[name]:
+            v += _terms(name, offset, *b)
+            v_x += _terms(name, offset, *b_x)
+            v_y += _terms(name, offset, *b_y)
+            offset += width
+        gamma[name] = {"v": v, "x": v_x, "y": v_y}
+        widths[name] = offset
+    gx, gy = gamma["gx"], gamma["gy"]
     strains = {
-        "kx": {"w": -w_xx, "gx": gx_x},
-        "ky": {"w": L_y - w_yy, "gy": gy_y},
-        "kxy": {"w": L_x - 2.0 * w_xy, "gx": gx_y, "gy": gy_x},
-        "gyz": {"w": L, "gy": gy_v},
-        "gxz": {"gx": gx_v},
+        "kx": _scaled(w_xx, -1.0) + gx["x"],
+        "ky": L_y + _scaled(w_yy, -1.0) + gy["y"],
+        "kxy": L_x + _scaled(w_xy, -2.0) + gx["y"] + gy["x"],
+        "gyz": L + gy["v"],
+        "gxz": gx["v"],
     }
-    rotations = {"psi_x": {"w": -w_x, "gx": gx_v}, "psi_y": {"w": L - w_y, "gy": gy_v}}
+    rotations = {"psi_x": _scaled(w_x, -1.0) + gx["v"], "psi_y": L + _scaled(w_y, -1.0) + gy["v"]}
     return TrialSpace(
-        (("w", p * q), ("gx", gx_v.shape[1]), ("gy", gy_v.shape[1])),
-        BasisValues(f, w_x, w_y),
+        (("w", p * q), ("gx", widths["gx"]), ("gy", widths["gy"])),
+        {"phi": _terms("w", 0, (f, 1.0)), "w_x": w_x, "w_y": w_y},
         strains,
         rotations,
+        len(xi),
         f"tensor {p} x {q} (shear {pg} x {qg})",
     )
 

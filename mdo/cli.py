@@ -10,6 +10,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +22,7 @@ from mdo import tradeoff as tr
 from mdo.basis import BASES
 from mdo.convex import allocate, weight_coefficients
 from mdo.design import laminate_weight_vector
+from mdo.files import OutputError, check_output_dir, claim_output_dir
 from mdo.flutter import FlutterResult, analyse_flutter
 from mdo.modes import AnalysisError
 from mdo.optimize import flutter_gradient, optimize_converged
@@ -34,13 +36,14 @@ from mdo.plots import (
 from mdo.problem import Problem, ProblemError, load_problem
 from mdo.refinement import refined_flutter, refined_modes
 from mdo.regression import compare, format_table, reference_path, run_problem, write_reference
-from mdo.run import prepare, report, write_results
+from mdo.run import Job, prepare, report, write_results
 from mdo.studies import convergence_study, convergence_table, parameter_sweep, sweep_table
 
 EXIT_INPUT = 2
 EXIT_ANALYSIS = 3
 EXIT_NOT_CONVERGED = 4
 EXIT_REGRESSION = 5
+EXIT_INTERRUPTED = 130
 
 
 TERMS_HELP = (
@@ -91,6 +94,17 @@ def terms_argument(text: str) -> int | str:
         raise argparse.ArgumentTypeError(f"expected 'auto' or an integer (got {text!r})") from None
 
 
+def positive_float(text: str) -> float:
+    """A finite number > 0 (``--radius``, ``--extra``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number (got {text!r})") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text!r})")
+    return value
+
+
 def _overrides(args: argparse.Namespace) -> dict[str, object]:
     out: dict[str, object] = {}
     if getattr(args, "terms", None) is not None:
@@ -100,8 +114,11 @@ def _overrides(args: argparse.Namespace) -> dict[str, object]:
     return out
 
 
-def _output_dir(args: argparse.Namespace, name: str) -> Path:
-    return Path(args.out) if args.out else Path("results") / name.lower()
+def _output_dir(args: argparse.Namespace, name: str, claim: bool = True) -> Path:
+    """``--out`` or results/NAME, checked (``files.check_output_dir``) and, with
+    ``claim``, created with its marker; ``mdo run`` swaps its folder in whole instead."""
+    path = Path(args.out) if args.out else Path("results") / name.lower()
+    return claim_output_dir(path) if claim else check_output_dir(path)
 
 
 def _warn(message: str | None) -> None:
@@ -109,9 +126,25 @@ def _warn(message: str | None) -> None:
         print(message, file=sys.stderr)
 
 
+def _load(path: str, overrides: dict[str, object] | None = None) -> Problem:
+    """``load_problem``, printing its plausibility warnings."""
+    problem = load_problem(path, overrides)
+    for w in problem.warnings:
+        _warn(f"warning: {w}")
+    return problem
+
+
+def _prepare(path: str, overrides: dict[str, object] | None = None) -> Job:
+    """``run.prepare``, printing the problem's plausibility warnings."""
+    job = prepare(path, overrides)
+    for w in job.problem.warnings:
+        _warn(f"warning: {w}")
+    return job
+
+
 def cmd_modes(args: argparse.Namespace) -> int:
     """Free vibration of one problem file, with the discretisation error estimated."""
-    problem = load_problem(args.file, _overrides(args))
+    problem = _load(args.file, _overrides(args))
     refined = refined_modes(problem.aircraft)
     model, res, est = refined.model, refined.result, refined.estimate
     ac = model.aircraft
@@ -176,7 +209,7 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     """Convergence of the first elastic frequencies with n."""
     terms = parse_terms(args.terms)
     bases = BASES if args.basis == "both" else (args.basis,)
-    problem = load_problem(args.file)
+    problem = _load(args.file)
     study = convergence_study(args.file, terms, bases, args.modes)
     out_dir = _output_dir(args, problem.aircraft.name)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -229,6 +262,7 @@ def flutter_summary(problem: Problem, res: FlutterResult) -> dict[str, object]:
         "critical_mode": res.critical_mode,
         "partner_mode": res.partner_mode,
         "rigid_participation": res.rigid_participation,
+        "notes": list(res.notes),
         "crossings": [
             {
                 "q": c.q,
@@ -243,7 +277,7 @@ def flutter_summary(problem: Problem, res: FlutterResult) -> dict[str, object]:
 
 
 def _flutter_problem(args: argparse.Namespace, overrides: dict[str, object]) -> Problem:
-    problem = load_problem(args.file, overrides)
+    problem = _load(args.file, overrides)
     if problem.flight is None:
         raise ProblemError(args.file, "flight", "a [flight] section is required for flutter")
     return problem
@@ -263,6 +297,8 @@ def cmd_flutter(args: argparse.Namespace) -> int:
         plots = plot_flutter(model, res, model.evaluate()["x_ref"], out_dir, problem.aircraft.name)
     summary["plots"] = [str(p) for p in plots]
     _warn(est.warning("flutter q"))
+    for note in res.notes:
+        _warn(f"warning: {note}")
     if args.json:
         print(json.dumps(summary))
         return 0
@@ -313,7 +349,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     """Ritz against an independent finite-element model (pyfe3d), side by side."""
     from mdo.fecheck import FELibraryMissing, fe_check, fe_check_table
 
-    problem = load_problem(args.file, _overrides(args))
+    problem = _load(args.file, _overrides(args))
     modes = refined_modes(problem.aircraft)
     flutter = refined_flutter(problem.aircraft, problem.flight) if problem.flight else None
     try:
@@ -384,7 +420,7 @@ def _linspace(a: float, b: float, n: int) -> list[float]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run one scalar input through modes and flutter."""
     key, values = parse_range(args.set)
-    base = load_problem(args.file, _overrides(args))
+    base = _load(args.file, _overrides(args))
     try:
         with tr.dask_client(args.workers, args.scheduler) as client:
             rows = parameter_sweep(args.file, key, values, _overrides(args), client)
@@ -410,7 +446,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Optimize a problem file and write results/NAME/."""
-    job = prepare(args.file, _overrides(args))
+    job = _prepare(args.file, _overrides(args))
     ac = job.model.aircraft
     print(
         f"{ac.name}: {job.spec.objective} over {job.space.size} design variables "
@@ -419,7 +455,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     model, res = optimize_converged(job.model, job.space, job.spec, ac.units.g)
     job = dataclasses.replace(job, model=model)
-    out_dir = _output_dir(args, ac.name)
+    out_dir = _output_dir(args, ac.name, claim=False)
     s = write_results(job, res, out_dir)
     print(report(s), end="")
     print(f"  results: {out_dir}")
@@ -431,7 +467,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_allocate(args: argparse.Namespace) -> int:
     """Where the next unit of weight should go: the budget-allocation LP at the start design."""
-    job = prepare(args.file, _overrides(args))
+    job = _prepare(args.file, _overrides(args))
     model, space = job.model, job.space
     ac = model.aircraft
     w_vec = laminate_weight_vector(model, ac.units.g)
@@ -512,6 +548,11 @@ def cmd_regress(args: argparse.Namespace) -> int:
     files = [Path(f) for f in args.files] or sorted(
         p for p in Path("problems").glob("*.toml") if "[design]" in p.read_text(encoding="utf-8")
     )
+    if not files:
+        raise UsageError(
+            "nothing to check: no problem files given and none with a [design] section in"
+            f" {Path('problems').resolve()}"
+        )
     ref_dir = Path(args.refs)
     rows, failed = [], False
     for path in files:
@@ -544,7 +585,7 @@ def cmd_tradeoff(args: argparse.Namespace) -> int:
     flag, text = ("--budgets", args.budgets) if args.budgets else ("--q-required", args.q_required)
     try:
         values = tr.parse_range(text, flag)
-        job = prepare(args.file, _overrides(args))
+        job = _prepare(args.file, _overrides(args))
         tr.check_values(job, args.file, flag, values)
         out_dir = _output_dir(args, job.model.aircraft.name)
         if args.chains is not None and args.chains < 1:
@@ -583,10 +624,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
     a = sub.add_parser("allocate", help="where the next unit of weight raises flutter q most")
     a.add_argument("file", help="problem file with [flight] and [design] sections")
-    a.add_argument("--extra", type=float, help="extra laminate weight [force] (default 1 %%)")
+    a.add_argument(
+        "--extra", type=positive_float, help="extra laminate weight [force] (default 1 %%)"
+    )
     a.add_argument(
         "--radius",
-        type=float,
+        type=positive_float,
         default=0.1,
         help="trust radius as a fraction of each variable's scale",
     )
@@ -666,21 +709,46 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Environment variable that makes unexpected errors raise with their traceback.
+DEBUG_ENV = "MDO_DEBUG"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status."""
+    """Entry point; returns the exit status.
+
+    Every failure ends in one line on stderr: 2 for the input (problem file,
+    options, output path), 3 for an analysis that cannot be completed, 130 for
+    Ctrl-C (what was already written stays valid: every write is atomic).
+    """
     args = build_parser().parse_args(argv)
+    where = getattr(args, "file", None) or args.command
     try:
         with threadpool_limits(limits=1, user_api="blas"):
             return args.func(args)
-    except (ProblemError, UsageError) as exc:
+    except (ProblemError, UsageError, OutputError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_INPUT
     except AnalysisError as exc:
-        print(f"error: {args.file}: analysis failed: {exc}", file=sys.stderr)
+        print(f"error: {where}: analysis failed: {exc}", file=sys.stderr)
         return EXIT_ANALYSIS
+    except KeyboardInterrupt:
+        print("interrupted (results already written are complete)", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into e.g. `head`, which closed early
         sys.stderr.close()
         return 0
+    except OSError as exc:
+        print(f"error: {where}: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr)
+        return EXIT_INPUT
+    except Exception as exc:  # one line instead of a traceback (MDO_DEBUG=1: raise)
+        if os.environ.get(DEBUG_ENV):
+            raise
+        print(
+            f"error: {where}: analysis failed: {type(exc).__name__}: {exc}"
+            f" (set {DEBUG_ENV}=1 for the traceback)",
+            file=sys.stderr,
+        )
+        return EXIT_ANALYSIS
 
 
 if __name__ == "__main__":

@@ -99,6 +99,13 @@ class Aeroelastic:
         """Number of roots (the climb root removed)."""
         return self._affine[0].shape[0]
 
+    @cached_property
+    def aerodynamic_scale(self) -> float:
+        """q at which the aerodynamic part of the state matrix matches the structural
+        part, ||A_0||_1 / ||A_1||_1 [force/length^2]."""
+        A0, A1 = self._affine
+        return float(np.linalg.norm(A0, 1) / max(np.linalg.norm(A1, 1), np.finfo(float).tiny))
+
     def state_matrix(self, q: float) -> tuple[np.ndarray, np.ndarray]:
         """Deflated state matrix A(q) and dA/dq (A is affine in q)."""
         A0, A1 = self._affine
@@ -288,8 +295,42 @@ def _assign(prev: Roots, pred: np.ndarray, new: Roots, scale: float) -> tuple[np
 #: An assignment whose worst pair costs more than this is retried on a halved step.
 TRACK_COST = 0.5
 
-#: Halvings allowed per grid interval.
-TRACK_DEPTH = 6
+#: A step is accepted when, for every branch away from zero, the first-order
+#: prediction of Re(lambda) from each end (exact derivative) misses the other end's
+#: by at most this fraction of the larger |Re(lambda)| (plus the round-off floor).
+TRACK_PREDICTION = 0.5
+
+#: Steps shorter than this fraction of q are accepted as they are (at a coalescence
+#: the roots have a square-root branch point and no step predicts them).
+TRACK_MIN_STEP = 1e-4
+
+#: Re(lambda) / max|lambda| below which a root counts as neutral: eigenvalues carry
+#: round-off of ~1e-13 max|lambda| times their condition, so a smaller real part
+#: has no sign (also the floor of d Re(lambda)/dq relative to max|d lambda/dq|).
+ROUNDOFF = 1e-9
+
+#: Solves allowed in one sweep before the search gives up with an AnalysisError.
+MAX_SOLVES = 20000
+
+
+def _predicted(prev: Roots, new: Roots, omega_ref: float) -> bool:
+    """Whether the exact derivatives at both ends predict every branch's damping.
+
+    ``new`` is already assigned to the branches of ``prev``. Rigid roots still at
+    zero (they leave it like sqrt(q)) are not held to it.
+    """
+    h = new.q - prev.q
+    moving = (np.abs(prev.lam) > 1e-6 * omega_ref) & (np.abs(new.lam) > 1e-6 * omega_ref)
+    if not np.any(moving):
+        return True
+    la, lb = prev.lam[moving], new.lam[moving]
+    miss = np.maximum(
+        np.abs((lb - la - h * prev.dlam_dq[moving]).real),
+        np.abs((la - lb + h * new.dlam_dq[moving]).real),
+    )
+    floor = ROUNDOFF * max(np.max(np.abs(prev.lam)), np.max(np.abs(new.lam)))
+    scale = np.maximum(np.abs(la.real), np.abs(lb.real)) + floor
+    return bool(np.all(miss <= TRACK_PREDICTION * scale))
 
 
 def _advance(
@@ -297,30 +338,42 @@ def _advance(
     hist: list[Roots],
     q: float,
     omega_ref: float,
-    depth: int,
     new: Roots | None = None,
 ) -> None:
-    """Append the roots at q, assigned to the branches, halving the step if ambiguous."""
+    """Append the roots at q, assigned to the branches, halving the step until the
+    assignment is unambiguous and the derivatives predict the damping of every
+    branch (``_predicted``), or the step is below TRACK_MIN_STEP of q."""
     prev = hist[-1]
     new = solve_roots(ae, q) if new is None else new
-    perm, worst = _assign(prev, prev.lam + prev.dlam_dq * (q - prev.q), new, omega_ref)
-    if worst > TRACK_COST and depth < TRACK_DEPTH:
-        _advance(ae, hist, 0.5 * (prev.q + q), omega_ref, depth + 1)
-        _advance(ae, hist, q, omega_ref, depth + 1, new)
+    # a root at zero (rigid) has an unbounded derivative there: predicted to stay put
+    at_zero = np.abs(prev.lam) <= 1e-6 * omega_ref
+    pred = np.where(at_zero, prev.lam, prev.lam + prev.dlam_dq * (q - prev.q))
+    perm, worst = _assign(prev, pred, new, omega_ref)
+    new = new.take(perm)
+    if q - prev.q > TRACK_MIN_STEP * q and not (
+        worst <= TRACK_COST and _predicted(prev, new, omega_ref)
+    ):
+        if len(hist) > MAX_SOLVES:
+            raise AnalysisError(
+                f"flutter sweep did not resolve the roots near q = {prev.q:g} in {MAX_SOLVES} steps"
+            )
+        _advance(ae, hist, 0.5 * (prev.q + q), omega_ref)
+        _advance(ae, hist, q, omega_ref, new)
         return
-    hist.append(new.take(perm))
+    hist.append(new)
 
 
 def track(ae: Aeroelastic, q_grid: np.ndarray, omega_ref: float) -> Sweep:
     """Solve along the grid and follow each root from one q to the next.
 
-    Where the assignment is ambiguous (a root moved far from its prediction or
-    its eigenvector changed) the step is halved, up to TRACK_DEPTH times.
+    Each grid interval is halved until every step is resolved (``_advance``): the
+    samples below a crossing are set by the roots, not by the grid, so the first
+    onset does not depend on the range searched.
     """
     hist = [solve_roots(ae, float(q_grid[0]))]
     labels = _labels(hist[0].lam, omega_ref)
     for q in q_grid[1:]:
-        _advance(ae, hist, float(q), omega_ref, 0)
+        _advance(ae, hist, float(q), omega_ref)
     return Sweep(
         np.array([r.q for r in hist]),
         np.array([r.lam for r in hist]),
@@ -338,11 +391,26 @@ def _branch_root(
 
 
 def refine_crossing(
-    ae: Aeroelastic, qa: float, la: complex, qb: float, lb: complex, rtol: float = 1e-12
+    ae: Aeroelastic,
+    qa: float,
+    la: complex,
+    qb: float,
+    lb: complex,
+    rtol: float = 1e-12,
+    floor: float = 0.0,
 ) -> tuple[float, complex]:
-    """Brent's method on Re(lambda) of one branch bracketed in [qa, qb]."""
+    """Brent's method on Re(lambda) of one branch bracketed in [qa, qb].
+
+    Where one end's real part is a neutral round-off value of the same sign as
+    the other's, the bracket is on Re(lambda) - s, with s the round-off
+    ``floor`` kept inside the two ends' values.
+    """
+    shift = 0.0
+    if (la.real < 0.0) == (lb.real < 0.0):
+        lo, hi = sorted((la.real, lb.real))
+        shift = min(max(floor, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
     q_star = scipy.optimize.brentq(
-        lambda q: _branch_root(ae, q, qa, la, qb, lb).real,
+        lambda q: _branch_root(ae, q, qa, la, qb, lb).real - shift,
         qa,
         qb,
         xtol=1e-14 * max(abs(qb), 1.0),
@@ -388,43 +456,47 @@ def crossings(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[Crossing]:
     """
     out: list[Crossing] = []
     n_q, n_b = sw.lam.shape
+    floor = ROUNDOFF * np.max(np.abs(sw.lam), axis=1)  # per sample: no sign below it
+    slope_floor = ROUNDOFF * np.max(np.abs(sw.dlam_dq[0]))
     for b in range(n_b):
         for k in range(1, n_q):
             qa, qb = sw.q[k - 1], sw.q[k]
             la, lb = sw.lam[k - 1, b], sw.lam[k, b]
             da, db = sw.dlam_dq[k - 1, b].real, sw.dlam_dq[k, b].real
             if abs(la) < 1e-6 * omega_ref:  # rigid roots: zero at q = 0
-                if qa == 0.0 and lb.real > 0.0:
-                    found = _rigid_onset(ae, qb, lb)
+                if qa == 0.0 and lb.real > floor[k]:
+                    found = _rigid_onset(ae, qb, lb, floor[k])
                     if found[1].imag >= 0.0:
                         out.append(Crossing(found[0], "onset", b, _name(sw.labels[b]), found[1]))
                 continue
             ra, rb = la.real, lb.real
+            unstable_a, unstable_b = ra > floor[k - 1], rb > floor[k]
             if qa == 0.0:
                 # roots at q = 0 are undamped up to round-off: the sign just above
                 # zero is that of the exact derivative d Re(lambda)/dq there
-                if da > 0.0:
+                if da > slope_floor:
                     if la.imag >= 0.0:
                         out.append(Crossing(0.0, "onset", b, _name(sw.labels[b]), complex(la)))
                     continue
-                ra = -abs(ra) - 1e-300
+                ra, unstable_a = -abs(ra) - 1e-300, False
             segs: list[tuple[float, complex, float, complex]] = []
-            if (ra < 0.0) != (rb < 0.0):
+            if unstable_a != unstable_b:
                 segs.append((qa, la, qb, lb))
-            elif ra < 0.0 and rb < 0.0 and da > 0.0 > db:
+            elif not unstable_a and not unstable_b and da > 0.0 > db:
                 peak = _hermite_peak(ra, rb, da * (qb - qa), db * (qb - qa))
                 if peak > HUMP_SEARCH * max(ra, rb):
                     qm, lm = _hump_peak(ae, qa, la, qb, lb)
-                    if lm.real > 0.0:
+                    if lm.real > floor[k]:
                         segs += [(qa, la, qm, lm), (qm, lm, qb, lb)]
             for s_qa, s_la, s_qb, s_lb in segs:
-                start_stable = s_la.real < 0.0 or s_qa == qa and ra < 0.0
-                q_star, lam = _refine_from(ae, s_qa, s_la, s_qb, s_lb, start_stable)
+                start_stable = s_la.real < 0.0 or s_qa == qa and not unstable_a
+                q_star, lam = _refine_from(ae, s_qa, s_la, s_qb, s_lb, start_stable, floor[k])
                 if lam.imag < -1e-9 * abs(lam):
                     continue  # the conjugate partner reports it
                 kind = "onset" if start_stable else "restabilisation"
                 out.append(Crossing(q_star, kind, b, _name(sw.labels[b]), lam))
-    out += _hidden_coalescences(ae, sw, omega_ref)
+    first = min((c.q for c in out if c.kind == "onset"), default=math.inf)
+    out += _hidden_coalescences(ae, sw, omega_ref, first)
     out.sort(key=lambda c: c.q)
     unique: list[Crossing] = []
     for c in out:
@@ -457,13 +529,18 @@ def _pair_damping(ae: Aeroelastic, qa: float, qb: float, pair: np.ndarray):
 HIDDEN_BRANCHES = 80
 
 
-def _hidden_coalescences(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[Crossing]:
-    """Humps hidden between two grid points where two frequencies cross.
+def _hidden_coalescences(
+    ae: Aeroelastic, sw: Sweep, omega_ref: float, q_limit: float
+) -> list[Crossing]:
+    """Humps hidden between two samples where two frequencies cross, below ``q_limit``.
 
     Two modes can coalesce, flutter and separate again inside one interval
     while the damping at both ends shows nothing. Wherever the frequencies of
     two stable branches swap order, the larger real part of their two roots is
     maximised over the interval; if it is positive, both crossings are refined.
+    Only intervals starting below ``q_limit`` (the first onset found otherwise)
+    are searched: above it a hidden hump cannot change the first onset, and at
+    high q the frequencies of many stable branches cross.
     """
     out: list[Crossing] = []
     n_q, _ = sw.lam.shape
@@ -471,6 +548,8 @@ def _hidden_coalescences(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[C
     low = np.zeros(sw.lam.shape[1], dtype=bool)  # the HIDDEN_BRANCHES lowest at q = 0
     low[np.argsort(np.abs(sw.lam[0]))[:HIDDEN_BRANCHES]] = True
     for k in range(1, n_q):
+        if sw.q[k - 1] >= q_limit:
+            break
         la, lb = sw.lam[k - 1], sw.lam[k]
         osc = np.nonzero(low & (la.imag > tiny) & (lb.imag > tiny) & (la.real < 0) & (lb.real < 0))[
             0
@@ -489,9 +568,11 @@ def _hidden_coalescences(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[C
                 options={"xatol": 1e-7 * max(qb, 1.0)},
             )
             qm = float(res.x)
-            if worst(qm) <= 0.0:
+            if worst(qm) <= ROUNDOFF * np.max(np.abs(lb)):
                 continue
             for lo, hi, kind in ((qa, qm, "onset"), (qm, qb, "restabilisation")):
+                if worst(lo) * worst(hi) > 0.0:
+                    continue  # the pair was already unstable at the end (reported there)
                 q_star = scipy.optimize.brentq(worst, lo, hi, xtol=1e-14 * max(hi, 1.0), rtol=1e-12)
                 lam = _pair_roots(ae, q_star, qa, qb, pair)[0]
                 # the branch whose interpolated value is nearer carries the label
@@ -502,7 +583,7 @@ def _hidden_coalescences(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[C
     return out
 
 
-def _rigid_onset(ae: Aeroelastic, qb: float, lb: complex) -> tuple[float, complex]:
+def _rigid_onset(ae: Aeroelastic, qb: float, lb: complex, floor: float) -> tuple[float, complex]:
     """A rigid-body root unstable at the first grid point: where did it cross?
 
     The rigid roots leave zero like sqrt(q), so their sign just above q = 0 has
@@ -515,8 +596,8 @@ def _rigid_onset(ae: Aeroelastic, qb: float, lb: complex) -> tuple[float, comple
     for _ in range(30):
         q_lo = 0.5 * q_hi
         l_lo = eigenvalue_near(ae, q_lo, l_hi)
-        if l_lo.real < 0.0:
-            return refine_crossing(ae, q_lo, l_lo, q_hi, l_hi)
+        if l_lo.real <= floor:
+            return refine_crossing(ae, q_lo, l_lo, q_hi, l_hi, floor=floor)
         q_hi, l_hi = q_lo, l_lo
         if q_hi < 1e-9 * qb:
             return 0.0, l_hi
@@ -524,7 +605,13 @@ def _rigid_onset(ae: Aeroelastic, qb: float, lb: complex) -> tuple[float, comple
 
 
 def _refine_from(
-    ae: Aeroelastic, qa: float, la: complex, qb: float, lb: complex, start_stable: bool
+    ae: Aeroelastic,
+    qa: float,
+    la: complex,
+    qb: float,
+    lb: complex,
+    start_stable: bool,
+    floor: float,
 ) -> tuple[float, complex]:
     """``refine_crossing`` with a start point that may lie on the neutral q = 0 axis."""
     if qa == 0.0 and start_stable and la.real >= 0.0:
@@ -533,7 +620,7 @@ def _refine_from(
         la = _branch_root(ae, qa, 0.0, la, qb, lb)
         if la.real >= 0.0:
             return 0.0, la
-    return refine_crossing(ae, qa, la, qb, lb)
+    return refine_crossing(ae, qa, la, qb, lb, floor=floor)
 
 
 def rigid_participation(ae: Aeroelastic, a: np.ndarray) -> float:
@@ -622,7 +709,7 @@ def branch_roots(ae: Aeroelastic, sw: Sweep, q: float, omega_ref: float) -> np.n
         np.abs(sw.lam[k][:, None] - start.lam[None, :])
     )
     hist = [start.take(cols[np.argsort(rows)])]
-    _advance(ae, hist, q, omega_ref, 0)
+    _advance(ae, hist, q, omega_ref)
     return hist[-1].lam
 
 
@@ -750,6 +837,8 @@ class FlutterResult:
         (``""`` for a static onset or no flutter).
     coalescence : Coalescence or None
         Critical and partner branches with their roots at the onset.
+    notes : tuple of str
+        Warnings about the searched range (``searchable_range``).
     """
 
     q_flutter: float | None
@@ -767,6 +856,7 @@ class FlutterResult:
     lambda_a_per_q: float
     partner_mode: str = ""
     coalescence: Coalescence | None = None
+    notes: tuple[str, ...] = ()
 
     @property
     def description(self) -> str:
@@ -785,8 +875,44 @@ class FlutterResult:
         return f"{self.mechanism} ({branches})"
 
 
+#: q_max / aerodynamic scale below which the aerodynamic terms change the roots by
+#: less than their round-off (``ROUNDOFF``): the search cannot tell stable from unstable.
+RESOLVE_LOW = 1e-9
+
+#: q_max / aerodynamic scale above which the roots are aerodynamic and the damping of
+#: the elastic branches is below the round-off of the aerodynamic terms: the search
+#: stops there.
+RESOLVE_HIGH = 1e6
+
+
+def searchable_range(ae: Aeroelastic, q_max: float) -> tuple[float, tuple[str, ...]]:
+    """The top of the search for a requested q_max, and notes when the request is
+    outside what the model resolves (below: nothing can be resolved; above: the
+    search stops at RESOLVE_HIGH times the aerodynamic scale)."""
+    q_s = ae.aerodynamic_scale
+    if q_max < RESOLVE_LOW * q_s:
+        return q_max, (
+            f"q_max = {q_max:.3g} is {q_max / q_s:.1e} of the dynamic pressure at which the"
+            f" aerodynamic terms match the structural ones (q = {q_s:.4g}): they change the"
+            " roots by less than round-off, so no instability can be resolved below it",
+        )
+    top = RESOLVE_HIGH * q_s
+    if q_max > top:
+        return top, (
+            f"q_max = {q_max:.3g} is {q_max / q_s:.1e} times the dynamic pressure at which the"
+            f" aerodynamic terms match the structural ones (q = {q_s:.4g}): above"
+            f" q = {top:.3g} the elastic damping is below the round-off of the aerodynamic"
+            f" terms, so the search stopped there",
+        )
+    return q_max, ()
+
+
 def flutter_search(
-    ae: Aeroelastic, q_grid: np.ndarray, omega_scale: float, lambda_a_per_q: float
+    ae: Aeroelastic,
+    q_grid: np.ndarray,
+    omega_scale: float,
+    lambda_a_per_q: float,
+    notes: tuple[str, ...] = (),
 ) -> FlutterResult:
     """Sweep, find every crossing, refine the first onset and classify it.
 
@@ -800,6 +926,8 @@ def flutter_search(
         Omega / omega of Eq. (43) [s].
     lambda_a_per_q : float
         lambda_a / q of Eq. (44).
+    notes : tuple of str
+        Notes on the range (``searchable_range``) to keep with the result.
     """
     lam0 = scipy.linalg.eigh(ae.Kc, ae.M, eigvals_only=True)
     k = 2 if ae.free else 0
@@ -811,7 +939,20 @@ def flutter_search(
     onset = next((c for c in found if c.kind == "onset"), None)
     if onset is None:
         return FlutterResult(
-            None, None, None, None, None, "none", "", None, found, sw, None, omega_1, lambda_a_per_q
+            None,
+            None,
+            None,
+            None,
+            None,
+            "none",
+            "",
+            None,
+            found,
+            sw,
+            None,
+            omega_1,
+            lambda_a_per_q,
+            notes=notes,
         )
     # an onset at q = 0 (static instability) is described just above it
     q_mode = onset.q if onset.q > 0.0 else 1e-9 * float(q_grid[1])
@@ -836,6 +977,7 @@ def flutter_search(
         lambda_a_per_q=lambda_a_per_q,
         partner_mode=co.partner,
         coalescence=co,
+        notes=notes,
     )
 
 
@@ -901,16 +1043,12 @@ def truncation_confirmed(full: Aeroelastic, res: FlutterResult) -> bool:
     A, _ = full.state_matrix(q_lo)
     _check(A, q_lo)
     lam = scipy.linalg.eigvals(A, check_finite=False)
-    if np.max(lam.real) > ROUNDOFF_STABLE * np.max(np.abs(lam)):
+    if np.max(lam.real) > ROUNDOFF * np.max(np.abs(lam)):
         return False
     if q is None:
         return True
     onset = next(c for c in res.crossings if c.kind == "onset")
     return eigenvalue_near(full, q * (1.0 + TRUNCATION_RTOL), onset.lam).real > 0.0
-
-
-#: Re(lambda) / max|lambda| below which a root of the full model counts as stable.
-ROUNDOFF_STABLE = 1e-9
 
 
 def analyse_flutter(
@@ -930,11 +1068,13 @@ def analyse_flutter(
     modes: int | None = FLUTTER_MODES
     while True:
         ae = aeroelastic(model, p, modes)
+        q_search, notes = searchable_range(ae, q_top)
         res = flutter_search(
             ae,
-            grid(q_top, flight.q_points),
+            grid(q_search, flight.q_points),
             omega_scale(model.aircraft),
             lambda_a_per_q(model.aircraft),
+            notes,
         )
         if ae.basis is None:
             return res

@@ -121,8 +121,8 @@ def structural_matrices(
     x_ref = x_cm if aircraft.reference_point is None else aircraft.reference_point
     free = fus.boundary == "free"
     rigid = (fus.mass, fus.pitch_inertia, fus.x_cg) if free else None
-    M = mass_matrix(space.w, quad.weight, quad.x, m, rigid, x_ref)
-    K = embed_rigid(elastic_stiffness(space, quad.weight, D, A), free)
+    M = mass_matrix(space, quad.weight, quad.x, m, rigid, x_ref, quad.shape)
+    K = embed_rigid(elastic_stiffness(space, quad.weight, D, A, quad.shape), free)
     n_kept = space.n_w + (2 if free else 0)
     return {
         "M": M,
@@ -145,8 +145,9 @@ def aeroelastic_matrices(
     """``structural_matrices`` plus K_A / q and H / q (Eqs. 24-26), conformal with M."""
     out = structural_matrices(aircraft, quad, space, layout, p)
     c_hat = piston_coefficient(flight, half_thickness_slope(aircraft, layout, p, quad.xi, quad.eta))
+    free = aircraft.fuselage.boundary == "free"
     out["KA"], out["H"] = aerodynamic_matrices(
-        space.w, quad.weight, quad.x, c_hat, out["x_ref"], aircraft.fuselage.boundary == "free"
+        space, quad.weight, quad.x, c_hat, out["x_ref"], free, quad.shape
     )
     return out
 

@@ -22,7 +22,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from mdo.convex import Projection, project, scp
+from mdo.convex import Projection, project, scp, weight_coefficients
 from mdo.design import DesignSpace, laminate_weight_vector
 from mdo.flutter import FlutterResult, analyse_flutter
 from mdo.model import StructuralModel, build_structural_model
@@ -161,6 +161,56 @@ class FinerCheck:
         }
 
 
+def _minimum_gauge(
+    model: StructuralModel,
+    space: DesignSpace,
+    spec: OptimizationSpec,
+    w_vec: np.ndarray,
+    weight0: float,
+    baseline: FlutterResult,
+    projection: Projection,
+    t0: float,
+) -> OptimizationResult | None:
+    """The minimum-gauge design when it already meets q_required (min-weight), else None.
+
+    Every variable that weighs goes to the bound of least weight; the others
+    (ply angles) keep their start values. The design is verified like any
+    optimum (full flutter search, first onset not below q_required).
+    """
+    if spec.min_first_hz is not None or spec.min_separation_hz is not None:
+        return None
+    c, _ = weight_coefficients(space, w_vec)
+    x = np.where(c > 0.0, space.lower, np.where(c < 0.0, space.upper, projection.x))
+    p = space.p(x)
+    status, _, optimum = verify(model, spec, p, float(spec.q_required), True, "")
+    if status != "converged" or optimum is None:
+        return None
+    reason = (
+        f"q_required = {spec.q_required:.6g} is already met at the minimum gauges (first"
+        f" onset at q = {optimum.q_flutter:.6g}): the minimum-gauge design is the optimum,"
+        " no NLP was solved"
+    )
+    return OptimizationResult(
+        "converged",
+        reason,
+        "not run: minimum gauge meets q_required",
+        0,
+        projection.x,
+        x,
+        float(spec.q_required),
+        weight0,
+        float(w_vec @ p),
+        baseline,
+        optimum,
+        {},
+        [],
+        time.perf_counter() - t0,
+        0,
+        spec.solver,
+        projection,
+    )
+
+
 def optimize(
     model: StructuralModel,
     space: DesignSpace,
@@ -189,6 +239,9 @@ def optimize(
         q_ref = baseline.q_flutter
     else:
         q_ref = spec.q_required
+        met = _minimum_gauge(model, space, spec, w_vec, weight0, baseline, projection, t0)
+        if met is not None:
+            return met
     if spec.solver == "scp":
         return _optimize_scp(model, space, spec, baseline, w_vec, weight0, q_ref, projection, t0)
     n = space.size

@@ -10,6 +10,7 @@ Whole-aircraft weights and inertias are halved onto the one-wing model
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +18,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -51,9 +53,27 @@ class ProblemError(ValueError):
         return (ProblemError, (self.path, self.field, self.reason))
 
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+#: Magnitudes beyond which the arithmetic of the model over- or underflows (squares,
+#: fourth powers and products of several inputs must stay inside double precision).
+MAGNITUDE = 1e30
+
+
+def _not_tiny(v: float) -> float:
+    if 0.0 < v < 1.0 / MAGNITUDE:
+        raise ValueError(
+            f"must be at least {1.0 / MAGNITUDE:g} (got {v:g}; smaller values underflow"
+            " the arithmetic of the model)"
+        )
+    return v
+
+
+Finite = Annotated[float, Field(ge=-MAGNITUDE, le=MAGNITUDE, allow_inf_nan=False)]
+Positive = Annotated[
+    float, Field(gt=0.0, le=MAGNITUDE, allow_inf_nan=False), AfterValidator(_not_tiny)
+]
+NonNegative = Annotated[
+    float, Field(ge=0.0, le=MAGNITUDE, allow_inf_nan=False), AfterValidator(_not_tiny)
+]
 Sweep = Annotated[float, Field(gt=-80.0, lt=80.0, allow_inf_nan=False)]
 
 
@@ -274,6 +294,10 @@ class DesignIn(_Strict):
         return self
 
 
+#: A problem name: it names the results folder, so a plain file name.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
+
+
 class ProblemIn(_Strict):
     name: str
     title: str = ""
@@ -288,6 +312,16 @@ class ProblemIn(_Strict):
     ritz: RitzIn = RitzIn()
     flight: FlightIn | None = None
     design: DesignIn | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        if not NAME_PATTERN.fullmatch(v):
+            raise ValueError(
+                f"must be a plain file name of at most 100 letters, digits, '_', '-' or '.',"
+                f" starting with a letter or digit (it names the results folder; got {v!r})"
+            )
+        return v
 
 
 @dataclass(frozen=True)
@@ -304,15 +338,18 @@ class Problem:
         The model input in consistent units.
     flight : Flight or None
         The flight condition of the flutter sweep, when the file has one.
+    warnings : tuple of str
+        Values that are valid but implausible (``plausibility_warnings``).
     """
 
     path: Path
     spec: ProblemIn
     aircraft: Aircraft
     flight: Flight | None
+    warnings: tuple[str, ...] = ()
 
 
-_UNION_TAGS = ("function-after", "bool", "float", "int", "str")
+_UNION_TAGS = ("function-after", "bool", "float", "constrained-float", "int", "str")
 
 
 def _field_name(loc: tuple[Any, ...], data: Any = None) -> str:
@@ -381,7 +418,8 @@ def load_problem(path: str | Path, overrides: dict[str, Any] | None = None) -> P
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        # utf-8-sig: a byte-order mark written by some editors is not TOML
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except OSError as exc:
         raise ProblemError(path, "(file)", f"cannot read: {exc.strerror or exc}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -415,7 +453,42 @@ def problem_from_data(data: dict[str, Any], path: str | Path = "<data>") -> Prob
     flight = build_flight(spec.flight, aircraft)
     if spec.design is not None:
         _check_design(spec, path, flight)
-    return Problem(Path(path), spec, aircraft, flight)
+    return Problem(Path(path), spec, aircraft, flight, plausibility_warnings(spec, path))
+
+
+#: Plausible (lowest, highest) weight density and E1 of a structural material, per
+#: unit system: foam cores (~30 kg/m^3, E ~ 10 MPa) to tungsten and boron fibres.
+PLAUSIBLE = {
+    "SI": {"weight_density": (1e2, 3e6), "E1": (1e6, 1e13)},
+    "in-lbf-s": {"weight_density": (3e-4, 1.0), "E1": (1e2, 1e9)},
+}
+
+#: Mach numbers where first-order piston theory is used (M^2 >> 1; below real-gas effects).
+PISTON_MACH = (1.4, 10.0)
+
+
+def plausibility_warnings(spec: ProblemIn, path: str | Path) -> tuple[str, ...]:
+    """Valid values that no real wing has: materials in the wrong units, or a Mach
+    number outside first-order piston theory."""
+    out = []
+    unit = UNIT_SYSTEMS[spec.units]
+    for name, m in spec.materials.items():
+        weight = m.weight_density if m.weight_density is not None else m.mass_density * unit.g
+        for key, (lo, hi) in PLAUSIBLE[spec.units].items():
+            v = weight if key == "weight_density" else m.E1
+            if not lo <= v <= hi:
+                what = f"{unit.force}/{unit.length}^3" if key == "weight_density" else unit.pressure
+                out.append(
+                    f"{path}: materials.{name}.{key} = {v:g} {what} is not a plausible"
+                    f" structural material in {spec.units} units ({lo:g} ... {hi:g}):"
+                    " is the file in the other unit system?"
+                )
+    if spec.flight is not None and not PISTON_MACH[0] <= spec.flight.mach <= PISTON_MACH[1]:
+        out.append(
+            f"{path}: flight.mach = {spec.flight.mach:g} is outside {PISTON_MACH[0]:g} ..."
+            f" {PISTON_MACH[1]:g}, where first-order piston theory describes the airloads"
+        )
+    return tuple(out)
 
 
 def _check_design(spec: ProblemIn, path: str | Path, flight: Flight | None) -> None:

@@ -25,6 +25,9 @@ class Quadrature:
         Physical coordinates [length].
     weight : np.ndarray
         Physical weights W_g [length^2]; they sum to the wing area.
+    shape : (int, int)
+        (spanwise, chordwise) numbers of points of the tensor rule: point
+        g = i_eta * n_xi + i_xi, xi fastest.
     """
 
     xi: np.ndarray
@@ -32,6 +35,7 @@ class Quadrature:
     x: np.ndarray
     y: np.ndarray
     weight: np.ndarray
+    shape: tuple[int, int]
 
     @property
     def size(self) -> int:
@@ -77,4 +81,4 @@ def trapezoid_quadrature(
     xi, eta = (a.ravel() for a in np.meshgrid(u, v))
     w = (wv[:, None] * wu[None, :]).ravel()
     x, y = planform.to_physical(xi, eta)
-    return Quadrature(xi, eta, x, y, w * planform.jacobian(eta))
+    return Quadrature(xi, eta, x, y, w * planform.jacobian(eta), (len(v), len(u)))

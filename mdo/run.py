@@ -11,7 +11,6 @@ import json
 import math
 import os
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,7 @@ from mdo.design import (
     laminate_weight_vector,
     prepare_aircraft,
 )
+from mdo.files import replace_folder
 from mdo.model import StructuralModel, build_structural_model
 from mdo.optimize import OptimizationResult, OptimizationSpec
 from mdo.plots import plot_flutter, plot_history, plot_thickness_maps
@@ -122,13 +122,16 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
 def _check_ipopt_options(path: str | Path, options: dict[str, Any]) -> None:
     """Let Ipopt itself judge [design.ipopt] on a one-variable problem (clear error)."""
     x = ca.MX.sym("x")
-    opts = {f"ipopt.{k}": v for k, v in options.items()}
-    opts.update({"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"})
+    opts: dict[str, Any] = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+    opts.update({f"ipopt.{k}": v for k, v in options.items()})  # the user's, checked too
     try:
         ca.nlpsol("check", "ipopt", {"x": x, "f": x * x}, opts)
     except RuntimeError as exc:
         reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
-        raise ProblemError(path, "design.ipopt", f"Ipopt rejects the options: {reason}") from None
+        given = ", ".join(f"{k} = {v!r}" for k, v in options.items())
+        raise ProblemError(
+            path, "design.ipopt", f"Ipopt rejects the options ({given}): {reason}"
+        ) from None
 
 
 def summary(job: Job, res: OptimizationResult) -> dict[str, Any]:
@@ -250,11 +253,10 @@ def report(s: dict[str, Any]) -> str:
 
 
 def write_results(job: Job, res: OptimizationResult, out_dir: Path) -> dict[str, Any]:
-    """Write summary.json, report.txt and the plots atomically into ``out_dir``."""
+    """Write summary.json, report.txt and the plots into ``out_dir``, swapped in whole
+    (``files.replace_folder``: locked, never over a folder mdo did not write)."""
     s = summary(job, res)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
+    with replace_folder(out_dir) as tmp:
         x_ref = job.model.evaluate()["x_ref"]
         name = job.model.aircraft.name
         plot_flutter(job.model, res.baseline, x_ref, tmp / "baseline", f"{name} baseline")
@@ -276,18 +278,6 @@ def write_results(job: Job, res: OptimizationResult, out_dir: Path) -> dict[str,
         (tmp / "summary.json").write_text(json.dumps(_jsonable(s), indent=2), encoding="utf-8")
         (tmp / "report.txt").write_text(report(s), encoding="utf-8")
         _carry_over(out_dir, tmp)
-        old = None
-        if out_dir.exists():
-            old = out_dir.with_name(f".{out_dir.name}.old")
-            if old.exists():
-                shutil.rmtree(old)
-            os.replace(out_dir, old)
-        os.replace(tmp, out_dir)
-        if old is not None:
-            shutil.rmtree(old)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
     return s
 
 

@@ -411,6 +411,19 @@ def _failed(reason: str) -> dict[str, Any]:
     }
 
 
+#: Keys every stored point record has (converged or failed); a file without one of
+#: them (edited or truncated by hand) is recomputed.
+POINT_KEYS = frozenset(_failed("")) | {
+    "index",
+    "chain",
+    "position",
+    "inputs",
+    "objective",
+    "cold_retry",
+    "seconds",
+}
+
+
 def without_timing(record: dict[str, Any]) -> dict[str, Any]:
     """A record without its machine-dependent fields (for exact comparisons)."""
     return {k: v for k, v in record.items() if k not in TIMING_FIELDS}
@@ -430,12 +443,13 @@ def point_path(points_dir: Path, index: int) -> Path:
 
 
 def read_point(path: Path) -> dict[str, Any] | None:
-    """A point record, or None if the file is missing or unreadable (then it is recomputed)."""
+    """A point record, or None if the file is missing, unreadable or incomplete (then
+    it is recomputed)."""
     try:
         rec = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    return rec if isinstance(rec, dict) and "inputs" in rec else None
+    return rec if isinstance(rec, dict) and POINT_KEYS <= rec.keys() else None
 
 
 # ---------------------------------------------------------------- execution

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_limits
 
 from mdo.aircraft import Aircraft, Fuselage, RitzOptions
 from mdo.laminate import Layer, ThicknessField
@@ -16,6 +17,10 @@ from mdo.units import UNIT_SYSTEMS
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
+
+#: One BLAS thread for the whole session, as ``mdo`` runs (the matrices are small:
+#: threads cost more than they bring, and two cores are shared with Dask workers).
+_BLAS = threadpool_limits(limits=1, user_api="blas")
 
 #: A fixed coarse level and a loose discretisation tolerance, for tests of the
 #: optimizer's mechanics (the shipped files' own level is run by the regression test).

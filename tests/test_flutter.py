@@ -85,12 +85,14 @@ def test_coalescence_flutter_matches_closed_form() -> None:
     # the refined root is on the imaginary axis to round-off
     roots = scipy.linalg.eigvals(ae.state_matrix(res.q_flutter)[0])
     assert np.abs(roots.real).min() < 1e-9 * np.abs(roots).max()
-    # the tracked roots agree with the closed form at every grid point (as sets)
+    # the tracked roots agree with the closed form at every sample (as sets); next to
+    # the coalescence the roots are ill-conditioned (error ~ round-off / their gap)
     for qi, lam in zip(res.sweep.q, res.sweep.lam, strict=True):
         exact_roots = _closed_form(ae, qi)
         dist = np.abs(lam[:, None] - exact_roots[None, :])
+        gap = np.min(np.abs(exact_roots[:, None] - exact_roots[None, :]) + np.eye(4))
         rows, cols = scipy.optimize.linear_sum_assignment(dist)
-        assert dist[rows, cols].max() < 1e-9
+        assert dist[rows, cols].max() < 1e-9 + min(1e-13 / max(gap, 1e-300), 1e-7)
 
 
 def test_narrow_hump_between_grid_points_is_found() -> None:
@@ -216,3 +218,28 @@ def test_statically_unstable_aircraft_diverges_from_zero_q() -> None:
     assert res.crossings[0].label == "rigid pitch"
     # the oscillatory instability later on is still reported
     assert any(c.q > 0.0 and c.kind == "onset" for c in res.crossings)
+
+
+SHIPPED_FLUTTER = sorted(p.stem for p in PROBLEMS.glob("*.toml") if "[flight]" in p.read_text())
+
+
+@pytest.mark.parametrize("name", SHIPPED_FLUTTER)
+def test_first_onset_does_not_depend_on_the_range_searched(name: str) -> None:
+    """Every shipped problem: the same q_flutter (1e-6) for q_max from 1.01 to 1e8 times
+    q_flutter (the steps follow the roots, not the grid), and no instability reported
+    for a q_max far below it (the round-off floor), with a note where it is unresolvable."""
+    job = load_problem(PROBLEMS / f"{name}.toml", {"ritz.terms": 20})
+    model = build_structural_model(job.aircraft, job.flight)
+    base = analyse_flutter(model)
+    if base.q_flutter is None:
+        base = analyse_flutter(model, q_max=1e3 * model.flight.q_max)
+    qf = base.q_flutter
+    assert qf is not None and qf > 0.0
+    for factor in (1.01, 1e8):
+        res = analyse_flutter(model, q_max=factor * qf)
+        assert res.q_flutter == pytest.approx(qf, rel=1e-6)
+    for q_max in (1e-3 * qf, 1e-9):
+        res = analyse_flutter(model, q_max=q_max)
+        assert res.q_flutter is None and not res.crossings
+    assert analyse_flutter(model, q_max=1e-9).notes  # far below what the model resolves
+    assert not analyse_flutter(model, q_max=1.01 * qf).notes

@@ -13,6 +13,7 @@ import copy
 import math
 import tomllib
 
+import pytest
 from conftest import PROBLEMS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -182,3 +183,56 @@ def test_broken_problem_files_are_rejected_in_one_line(data, tmp_path_factory, c
     assert field and field != "(file)"
     assert "Traceback" not in captured.err + captured.out
     assert not out.exists()
+
+
+#: Well-typed but extreme values: (path, value). Each must end with exit 0, 2, 3 or 4
+#: and at most one error line, in every command, never with a traceback.
+EXTREME = [
+    ("layers.0.thickness.root_le", 1e5),
+    ("layers.4.thickness.tip_le", 1e-9),
+    ("planform.wing_area", 1e-300),
+    ("planform.wing_area", 1e-12),
+    ("planform.wing_area", 1e12),
+    ("flight.speed_of_sound", 1e-300),
+    ("flight.speed_of_sound", 1e-20),
+    ("shear_correction", 1e-300),
+    ("shear_correction", 1e-20),
+    ("flight.lambda_a_max", 1e-12),
+    ("flight.lambda_a_max", 1e15),
+    ("flight.mach", 1e6),
+    ("materials.GE.E1", 1e29),
+    ("materials.GE.weight_density", 1e-25),
+    ("fuselage.pitch_inertia", 1e-25),
+    ("ritz.quadrature", [4, 4]),
+    ("design.ipopt.print_level", "loud"),
+    ("design.ipopt.tol", "tight"),
+]
+
+#: Every command that analyses the problem, with its cheapest options.
+COMMANDS = [
+    ["modes", "--no-plots", "--json"],
+    ["flutter", "--no-plots", "--json"],
+    ["convergence"],
+    ["allocate", "--json"],
+    ["check", "--meshes", "6,8,10", "--json"],
+    ["run"],
+]
+
+
+@pytest.mark.parametrize(("path", "value"), EXTREME, ids=[f"{p}={v}" for p, v in EXTREME])
+def test_extreme_values_end_in_one_line_in_every_command(path, value, tmp_path, capsys) -> None:
+    data = copy.deepcopy(BASE)
+    data["ritz"] = {"terms": 20, "tolerance": 0.05}
+    data["design"]["ipopt"] = {"max_iter": 3}
+    parent, key = _node(data, path)
+    parent[key] = value
+    problem = tmp_path / "extreme.toml"
+    problem.write_text(toml_dumps(data))
+    for cmd in COMMANDS:
+        out = [] if cmd[0] == "check" else ["--out", str(tmp_path / f"out_{cmd[0]}")]
+        code = main([cmd[0], str(problem), *cmd[1:], *out])
+        captured = capsys.readouterr()
+        errors = [x for x in captured.err.splitlines() if x.startswith("error:")]
+        assert code in (0, 2, 3, 4), (cmd, captured.err)
+        assert "Traceback" not in captured.err + captured.out, (cmd, captured.err)
+        assert len(errors) == (code != 0), (cmd, captured.err)

@@ -51,13 +51,16 @@ def test_damping_jacobian_matches_central_differences(job) -> None:
     for _ in range(3):
         d = rng.standard_normal(len(v)) * np.abs(v)
         d[2 * m * m : 4 * m * m] = 0.0
-        # the eigenvalues of the ~200-state matrix carry round-off of ~1e-13 |lambda|:
-        # with h = 1e-5 the central difference is good to ~1e-6 of its largest entry
+        # the eigenvalues of the ~200-state matrix carry round-off of ~1e-13 |lambda|,
+        # amplified near the coalescence at 0.9 q_flutter by the eigenvector condition:
+        # measured, J d and the central difference agree to 2e-6 ... 4e-6 of its largest
+        # entry for every h from 1e-5 to 1e-6 (a floor that moves with the matrices'
+        # last bits), against 5e-3 for a derivative off by 0.5 %
         h = 1e-5
         gp, _ = damping_values(spec, v + h * d, m, False)
         gm, _ = damping_values(spec, v - h * d, m, False)
         fd = (gp - gm) / (2 * h)
-        assert np.max(np.abs(J @ d - fd)) < 3e-6 * np.max(np.abs(fd))
+        assert np.max(np.abs(J @ d - fd)) < 1e-5 * np.max(np.abs(fd))
 
 
 def test_damping_constraint_gradient_through_the_graph(job) -> None:

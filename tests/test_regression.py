@@ -77,7 +77,8 @@ def test_interrupted_write_keeps_the_previous_results(tmp_path, monkeypatch) -> 
     with pytest.raises(KeyboardInterrupt):
         write_results(job, res, out)
     assert json.loads((out / "summary.json").read_text()) == before
-    assert [p.name for p in tmp_path.iterdir()] == ["OR1_min_weight"]  # no half-written folder
+    # no half-written folder beside it, only the writers' lock
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".OR1_min_weight.lock", "OR1_min_weight"]
     shutil.rmtree(out)
 
 

@@ -183,3 +183,35 @@ def test_si_units_give_the_same_frequencies() -> None:
     om_ips = free_vibration(build_structural_model(ips)).omega
     np.testing.assert_allclose(om_si[:10], om_ips[:10], rtol=1e-9)
     assert si.units.name == "SI" and si.units.mass == "kg"
+
+
+@pytest.mark.parametrize("name", ["an1", "checks/ge_swept_tapered", "checks/steel_strip"])
+def test_sum_factorised_assembly_equals_the_dense_one(name: str) -> None:
+    """The sum-factorised integrals (numbers on the tensor Gauss rule) against the dense
+    Gauss sums B_a^T diag(c) B_b of the same strains (the CasADi path), real and complex
+    (complex step), on spaces with edge layers, a swept tapered planform and a strip."""
+    from mdo.assembly import elastic_stiffness, factored, mass_matrix
+    from mdo.laminate import fibre_angle_from_x, mass_per_area, stiffness_fields
+    from mdo.model import layer_thicknesses
+
+    ac = load_problem(PROBLEMS / f"{name}.toml", {"ritz.terms": 60}).aircraft
+    model = build_structural_model(ac)
+    quad, space = model.quadrature, model.space
+    assert factored(space) and space.size > 3 * space.n_w  # edge layers present
+    p = model.p0 + 1e-3j * np.linspace(0.0, 1.0, model.layout.size)
+    materials = [layer.material for layer in ac.layers]
+    thetas = [fibre_angle_from_x(p[i], ac.planform.midchord_sweep) for i in model.layout.angle]
+    t = layer_thicknesses(ac, model.layout, p, quad.xi, quad.eta)
+    D, A = stiffness_fields(materials, thetas, t, ac.shear_correction)
+    m = mass_per_area(materials, t)
+    for part in (np.real, lambda z: z):  # real, then complex coefficients
+        mp = part(m)
+        Dp = {k: part(v) for k, v in D.items()}
+        Ap = {k: part(v) for k, v in A.items()}
+        fast = elastic_stiffness(space, quad.weight, Dp, Ap, quad.shape)
+        dense = elastic_stiffness(space, quad.weight, Dp, Ap)
+        assert np.max(np.abs(fast - dense)) < 1e-12 * np.max(np.abs(dense))
+        rigid = (10.0, 5.0, 1.0)
+        fast_m = mass_matrix(space, quad.weight, quad.x, mp, rigid, 2.0, quad.shape)
+        dense_m = mass_matrix(space, quad.weight, quad.x, mp, rigid, 2.0)
+        assert np.max(np.abs(fast_m - dense_m)) < 1e-12 * np.max(np.abs(dense_m))
