@@ -35,7 +35,15 @@ from mdo.plots import (
 )
 from mdo.problem import Problem, ProblemError, load_problem
 from mdo.refinement import refined_flutter, refined_modes
-from mdo.regression import compare, format_table, reference_path, run_problem, write_reference
+from mdo.regression import (
+    compare,
+    compare_analysis,
+    format_table,
+    reanalyse,
+    reference_path,
+    run_problem,
+    write_reference,
+)
 from mdo.run import Job, prepare, report, write_results
 from mdo.studies import convergence_study, convergence_table, parameter_sweep, sweep_table
 
@@ -570,6 +578,8 @@ def cmd_regress(args: argparse.Namespace) -> int:
                 f"{path}: no reference {ref_file}; create it with mdo regress --update {path}"
             )
         diffs = compare(path.stem, old, new)
+        if "terms" in old and "frequencies_hz" in old:
+            diffs += compare_analysis(path.stem, old, reanalyse(path, old))
         rows += diffs
         failed |= not all(d.ok for d in diffs)
     if rows:

@@ -310,7 +310,7 @@ TRACK_MIN_STEP = 1e-4
 ROUNDOFF = 1e-9
 
 #: Solves allowed in one sweep before the search gives up with an AnalysisError.
-MAX_SOLVES = 20000
+MAX_SOLVES = 3000
 
 
 def _predicted(prev: Roots, new: Roots, omega_ref: float) -> bool:

@@ -1,9 +1,13 @@
 """Regression of optimum values: committed references and ``mdo regress``.
 
 ``results/regression/NAME.json`` holds the optimum of a shipped problem as a
-real run produced it (flutter q, lambda_a, weight, mechanism, design vector,
-status, the versions that produced it) and the tolerance of each quantity.
-``mdo regress`` re-runs the problems and compares.
+real run produced it (flutter q, lambda_a, weight, mechanism, the first elastic
+frequencies, design vector, level, status, the versions that produced it) and
+the tolerance of each quantity. ``mdo regress`` re-runs the problems and
+compares, and re-analyses the committed optimum design on its level: the
+analysis has no optimizer in it and repeats to ~1e-12, so any change of the
+physics (a material constant moved by 1 %) shows there even where the optimizer
+itself only repeats to its measured run-to-run variation.
 """
 
 from __future__ import annotations
@@ -21,12 +25,31 @@ import scipy
 
 from mdo import __version__
 from mdo.files import write_atomic
+from mdo.flutter import analyse_flutter
+from mdo.model import StructuralModel
+from mdo.modes import free_vibration
 from mdo.optimize import optimize_converged
+from mdo.refinement import elastic_frequencies
 from mdo.run import prepare
 
-#: Default tolerances: relative on scalars, absolute in units of each variable's
-#: scale on the design vector (flat optima move their designs more than their values).
-DEFAULT_TOLERANCES = {"q_flutter": 1e-3, "lambda_a": 1e-3, "weight": 1e-3, "design": 5e-2}
+#: Default tolerances, from the measured variation of the OR1 optimizations between
+#: runs and between one and two BLAS threads (q, weight: 1e-10; design: 1e-10 of
+#: the variable scales; benchmarks/regression_variation.py), with a wide margin:
+#: relative on scalars and frequencies, absolute in units of each variable's scale
+#: on the design vector; ``analysis`` applies to the re-analysis of the committed
+#: design. A reference may widen them (``tolerances`` in its file) where its own
+#: measured variation is larger.
+DEFAULT_TOLERANCES = {
+    "q_flutter": 1e-6,
+    "lambda_a": 1e-6,
+    "weight": 1e-6,
+    "frequencies": 1e-6,
+    "design": 1e-4,
+    "analysis": 1e-8,
+}
+
+#: Elastic frequencies recorded with an optimum.
+FREQUENCIES = 6
 
 
 @dataclass(frozen=True)
@@ -54,15 +77,21 @@ def versions() -> dict[str, str]:
     }
 
 
+def _frequencies(model: StructuralModel, p: np.ndarray) -> list[float]:
+    """First ``FREQUENCIES`` elastic natural frequencies [Hz] of a design."""
+    return [float(f) for f in elastic_frequencies(free_vibration(model, p), FREQUENCIES)]
+
+
 def run_problem(path: Path, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Optimize one problem file and return its regression record (no files written)."""
     job = prepare(path, {"design.ipopt.print_level": 0, **(overrides or {})})
-    _, res = optimize_converged(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    model, res = optimize_converged(job.model, job.space, job.spec, job.model.aircraft.units.g)
     opt = res.optimum
     finer = res.finer.to_dict() if res.finer else {}
     return {
         "problem": str(path),
         "level": res.level,
+        "terms": model.aircraft.ritz.terms,
         "finer_level": finer.get("finer_level"),
         "q_flutter_finer": finer.get("q_flutter_finer"),
         "discretisation_error": finer.get("relative_change"),
@@ -72,12 +101,38 @@ def run_problem(path: Path, overrides: dict[str, Any] | None = None) -> dict[str
         "lambda_a": None if opt is None else opt.lambda_a,
         "mechanism": None if opt is None else opt.mechanism,
         "weight": res.weight,
+        "frequencies_hz": _frequencies(model, job.space.p(res.x)),
         "design": {n: float(v) for n, v in zip(job.space.names, res.x, strict=True)},
         "design_scale": {
             n: float(v) for n, v in zip(job.space.names, job.space.scale, strict=True)
         },
         "versions": versions(),
     }
+
+
+def reanalyse(path: Path, ref: dict[str, Any]) -> dict[str, Any]:
+    """Flutter q and frequencies of the reference's design on the reference's level."""
+    job = prepare(path, {"ritz.terms": ref["terms"], "design.ipopt.print_level": 0})
+    p = job.space.p(np.array([ref["design"][n] for n in job.space.names]))
+    q_top = 1.5 * ref["q_flutter"] if ref.get("q_flutter") else None
+    fr = analyse_flutter(job.model, p, q_top)
+    return {"q_flutter": fr.q_flutter, "frequencies_hz": _frequencies(job.model, p)}
+
+
+def _relative(name: str, quantity: str, a: float | None, b: float | None, tol: float) -> Difference:
+    if a is None or b is None:
+        return Difference(name, quantity, a, b, math.inf, tol, a == b)
+    d = abs(b - a) / max(abs(a), 1e-300)
+    return Difference(name, quantity, a, b, d, tol, d <= tol)
+
+
+def compare_analysis(name: str, ref: dict[str, Any], again: dict[str, Any]) -> list[Difference]:
+    """The re-analysed committed design (``reanalyse``) against the reference's values."""
+    tol = {**DEFAULT_TOLERANCES, **ref.get("tolerances", {})}["analysis"]
+    out = [_relative(name, "design q_flutter", ref.get("q_flutter"), again["q_flutter"], tol)]
+    for k, (a, b) in enumerate(zip(ref["frequencies_hz"], again["frequencies_hz"], strict=True)):
+        out.append(_relative(name, f"design f{k + 1} [Hz]", a, b, tol))
+    return out
 
 
 def compare(name: str, ref: dict[str, Any], new: dict[str, Any]) -> list[Difference]:
@@ -91,12 +146,11 @@ def compare(name: str, ref: dict[str, Any], new: dict[str, Any]) -> list[Differe
             )
         )
     for key in ("q_flutter", "lambda_a", "weight"):
-        a, b = ref.get(key), new.get(key)
-        if a is None or b is None:
-            out.append(Difference(name, key, a, b, math.inf, tol[key], a == b))
-            continue
-        d = abs(b - a) / max(abs(a), 1e-300)
-        out.append(Difference(name, key, a, b, d, tol[key], d <= tol[key]))
+        out.append(_relative(name, key, ref.get(key), new.get(key), tol[key]))
+    if "frequencies_hz" in ref:  # references before 2026-12-17 have none
+        pairs = zip(ref["frequencies_hz"], new["frequencies_hz"], strict=True)
+        for k, (a, b) in enumerate(pairs):
+            out.append(_relative(name, f"f{k + 1} [Hz]", a, b, tol["frequencies"]))
     names = sorted(set(ref.get("design", {})) | set(new.get("design", {})))
     for n in names:
         a, b = ref["design"].get(n), new["design"].get(n)
@@ -118,7 +172,7 @@ def write_reference(
     record: dict[str, Any], path: Path, tolerances: dict[str, float] | None = None
 ) -> None:
     """Write a reference atomically (temporary file, then rename)."""
-    record = {**record, "tolerances": tolerances or DEFAULT_TOLERANCES}
+    record = {**record, "tolerances": {**DEFAULT_TOLERANCES, **(tolerances or {})}}
     text = json.dumps(record, indent=2) + "\n"
     write_atomic(path, lambda f: f.write(text.encode("utf-8")))
 

@@ -194,7 +194,6 @@ EXTREME = [
     ("planform.wing_area", 1e-12),
     ("planform.wing_area", 1e12),
     ("flight.speed_of_sound", 1e-300),
-    ("flight.speed_of_sound", 1e-20),
     ("shear_correction", 1e-300),
     ("shear_correction", 1e-20),
     ("flight.lambda_a_max", 1e-12),
@@ -217,6 +216,29 @@ COMMANDS = [
     ["check", "--meshes", "6,8,10", "--json"],
     ["run"],
 ]
+
+
+#: Extremes whose flutter sweeps run to the solve limit (MAX_SOLVES, ~10 s a sweep):
+#: checked in ``mdo flutter`` only, to keep the suite short.
+SLOW_EXTREME = [
+    ("layers.0.thickness", {"root_le": 1e4, "root_te": 1e4, "tip_le": 1e4}),
+    ("flight.speed_of_sound", 1e-20),
+]
+
+
+@pytest.mark.parametrize(("path", "value"), SLOW_EXTREME, ids=[p for p, _ in SLOW_EXTREME])
+def test_slow_extreme_values_end_in_one_line(path, value, tmp_path, capsys) -> None:
+    data = copy.deepcopy(BASE)
+    data["ritz"] = {"terms": 20, "tolerance": 0.05}
+    parent, key = _node(data, path)
+    parent[key] = value
+    problem = tmp_path / "extreme.toml"
+    problem.write_text(toml_dumps(data))
+    code = main(["flutter", str(problem), "--no-plots", "--json"])
+    captured = capsys.readouterr()
+    errors = [x for x in captured.err.splitlines() if x.startswith("error:")]
+    assert code in (0, 3) and "Traceback" not in captured.err + captured.out, captured.err
+    assert len(errors) == (code != 0), captured.err
 
 
 @pytest.mark.parametrize(("path", "value"), EXTREME, ids=[f"{p}={v}" for p, v in EXTREME])

@@ -26,7 +26,35 @@ def test_committed_references_still_hold(capsys, monkeypatch) -> None:
     assert out.count("REGRESSION") == 0 and "or1_tailoring" in out
 
 
-def test_a_changed_material_constant_is_a_readable_regression(capsys, tmp_path) -> None:
+#: (material, constant, value in the file): each moved by 1 % must be caught.
+CONSTANTS = [
+    ("GE", "E1", "21000000.0"),
+    ("GE", "nu12", "0.21"),
+    ("GE", "G12", "650000.0"),
+    ("GE", "G13", "650000.0"),
+    ("C", "E1", "100.0"),
+    ("C", "G13", "30.0"),
+]
+
+
+def _with_constant(text: str, material: str, key: str, old: str, new: str) -> str:
+    head, _, rest = text.partition(f"[materials.{material}]")
+    table, sep, tail = rest.partition("\n\n")
+    assert f"{key} = {old}\n" in table + "\n"
+    return (
+        head
+        + f"[materials.{material}]"
+        + (table + "\n").replace(f"{key} = {old}\n", f"{key} = {new}\n", 1).removesuffix("\n")
+        + sep
+        + tail
+    )
+
+
+def test_a_one_percent_change_of_any_material_constant_is_a_readable_regression(
+    capsys, tmp_path
+) -> None:
+    """The re-analysis of the committed design repeats to ~1e-12, so a 1 % change of any
+    material constant moves its q or a frequency beyond the 1e-8 analysis tolerance."""
     problem = tmp_path / "or1_tailoring.toml"
     text = (PROBLEMS / "or1_tailoring.toml").read_text()
     text = text.replace('terms = "auto"', "terms = 20").replace(
@@ -36,13 +64,18 @@ def test_a_changed_material_constant_is_a_readable_regression(capsys, tmp_path) 
     refs = tmp_path / "refs"
     assert main(["regress", str(problem), "--update", "--refs", str(refs)]) == 0
     capsys.readouterr()
-    # graphite-epoxy E1 up 5 %: the flutter q moves by more than its 1e-3 tolerance
-    problem.write_text(text.replace("E1 = 21000000.0", "E1 = 22050000.0", 1))
-    assert main(["regress", str(problem), "--refs", str(refs)]) == EXIT_REGRESSION
-    out = capsys.readouterr().out
-    assert out.splitlines()[0].split()[:4] == ["problem", "quantity", "reference", "now"]
-    line = next(ln for ln in out.splitlines() if " q_flutter " in ln)
-    assert line.rstrip().endswith("REGRESSION")
+    for material, key, value in CONSTANTS:
+        moved = repr(float(value) * 1.01)
+        problem.write_text(_with_constant(text, material, key, value, moved))
+        assert main(["regress", str(problem), "--refs", str(refs)]) == EXIT_REGRESSION
+        out = capsys.readouterr().out
+        assert out.splitlines()[0].split()[:4] == ["problem", "quantity", "reference", "now"]
+        flagged = [ln for ln in out.splitlines() if ln.rstrip().endswith("REGRESSION")]
+        assert any(" design q_flutter " in ln or " design f" in ln for ln in flagged), (
+            material,
+            key,
+            out,
+        )
     problem.write_text(text)
     assert main(["regress", str(problem), "--refs", str(refs)]) == 0
 

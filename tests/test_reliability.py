@@ -129,3 +129,54 @@ def test_q_required_met_at_minimum_gauge_returns_that_design(tmp_path) -> None:
     assert res.status == "converged" and "already met at the minimum gauges" in res.reason
     assert res.x == pytest.approx(job.space.lower)
     assert res.optimum is not None and res.optimum.q_flutter >= 1.0
+
+
+def test_materials_in_the_wrong_units_are_named_in_a_warning(tmp_path, capsys) -> None:
+    """An inch-pound file declared SI: moduli of 2e7 Pa and 0.054 N/m^3 are not materials."""
+    path = _problem_with(tmp_path, 'units = "in-lbf-s"', 'units = "SI"')
+    assert main(["modes", str(path), "--no-plots", "--json"]) == 0
+    err = capsys.readouterr().err
+    assert "materials.GE.weight_density = 0.054" in err and "other unit system" in err
+    assert main(["modes", str(PROBLEMS / "or1.toml"), "--no-plots", "--json"]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_a_byte_order_mark_is_ignored(tmp_path, capsys) -> None:
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + (PROBLEMS / "or1.toml").read_bytes())
+    assert main(["modes", str(path), "--no-plots", "--json"]) == 0
+
+
+def test_negative_radius_is_a_usage_error(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["allocate", str(PROBLEMS / "or1_tailoring.toml"), "--radius", "-1"])
+    assert exc.value.code == EXIT_INPUT
+    assert "--radius: must be a finite number > 0" in capsys.readouterr().err
+
+
+def test_an_incomplete_point_file_is_recomputed(tmp_path) -> None:
+    import json
+
+    from mdo.tradeoff import POINT_KEYS, read_point
+
+    record = {k: None for k in POINT_KEYS}
+    path = tmp_path / "point_000.json"
+    path.write_text(json.dumps(record))
+    assert read_point(path) == record
+    for key in sorted(POINT_KEYS):
+        path.write_text(json.dumps({k: v for k, v in record.items() if k != key}))
+        assert read_point(path) is None, key
+
+
+def test_huge_mach_reports_no_flutter_at_zero_and_warns(tmp_path, capsys) -> None:
+    """Mach 1e6 makes the airloads ~1e-6 of Mach 2's: round-off is not read as flutter at
+    q = 0, and the Mach number outside piston theory is named."""
+    import json
+
+    path = _problem_with(tmp_path, "mach = 2.0", "mach = 1.0e6")
+    assert main(["flutter", str(path), "--no-plots", "--json", "--terms", "20"]) == 0
+    captured = capsys.readouterr()
+    res = json.loads(captured.out)
+    assert res["q_flutter"] is None or res["q_flutter"] > 0.0
+    assert not any(c["q"] == 0.0 for c in res["crossings"])
+    assert "flight.mach = 1e+06 is outside" in captured.err
