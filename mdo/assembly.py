@@ -50,6 +50,27 @@ def weighted_gram(Ba: np.ndarray, c: Any, Bb: np.ndarray) -> Any:
     return Ba.T @ (c * Bb)
 
 
+def _product_tables(a: Product, b: Product, shape: tuple[int, int]) -> tuple[np.ndarray, ...]:
+    """(UU, VV): row-wise products U_a x U_b on the n_xi points, (n_xi, p_a p_b), and
+    V_a x V_b on the n_eta points, (n_eta, q_a q_b), of two tensor products."""
+    ny, nx = shape
+    UU = (a.U[:nx, :, None] * b.U[:nx, None, :]).reshape(nx, -1)
+    VV = (a.V[::nx, :, None] * b.V[::nx, None, :]).reshape(ny, -1)
+    return UU, VV
+
+
+def _dims(a: Product, b: Product) -> tuple[int, int, int, int]:
+    """(p_a, p_b, q_a, q_b) of two tensor products."""
+    return a.U.shape[1], b.U.shape[1], a.V.shape[1], b.V.shape[1]
+
+
+def _to_columns(G: np.ndarray, dims: tuple[int, int, int, int]) -> np.ndarray:
+    """G[(i, j), (k, l)] of the sum factorisation as the matrix over columns
+    (k p_a + i, l p_b + j)."""
+    pa, pb, qa, qb = dims
+    return G.reshape(pa, pb, qa, qb).transpose(2, 0, 3, 1).reshape(qa * pa, qb * pb)
+
+
 def _product_gram(a: Product, c: np.ndarray, b: Product, shape: tuple[int, int]) -> np.ndarray:
     """a^T diag(c) b of two tensor-product column sets on a tensor grid (real c).
 
@@ -57,13 +78,8 @@ def _product_gram(a: Product, c: np.ndarray, b: Product, shape: tuple[int, int])
     two matrix products of cost n_y n_x p_a p_b + n_y p_a p_b q_a q_b instead
     of n_y n_x p_a q_a p_b q_b.
     """
-    ny, nx = shape
-    Ua, Ub, Va, Vb = a.U[:nx], b.U[:nx], a.V[::nx], b.V[::nx]
-    pa, pb, qa, qb = Ua.shape[1], Ub.shape[1], Va.shape[1], Vb.shape[1]
-    UU = (Ua[:, :, None] * Ub[:, None, :]).reshape(nx, pa * pb)
-    VV = (Va[:, :, None] * Vb[:, None, :]).reshape(ny, qa * qb)
-    G = (c.reshape(ny, nx) @ UU).T @ VV  # [(i, j), (k, l)]
-    return G.reshape(pa, pb, qa, qb).transpose(2, 0, 3, 1).reshape(qa * pa, qb * pb)
+    UU, VV = _product_tables(a, b, shape)
+    return _to_columns((c.reshape(shape) @ UU).T @ VV, _dims(a, b))
 
 
 def gram(a: Columns, c: np.ndarray, b: Columns, shape: tuple[int, int]) -> np.ndarray:
@@ -260,18 +276,15 @@ def stiffness_plan(space: TrialSpace, shape: tuple[int, int]) -> StiffnessPlan:
         if start_a > start_b:  # b^T diag(v) a = G^T lands in the transposed block
             ta, tb, start_a, start_b = tb, ta, start_b, start_a
         grouped.setdefault((start_a, start_b), []).append((k, ta.columns, tb.columns))
-    ny, nx = shape
     blocks = []
     for (start_a, start_b), items in grouped.items():
         a0, b0 = items[0][1], items[0][2]
-        dims = (a0.U.shape[1], b0.U.shape[1], a0.V.shape[1], b0.V.shape[1])
-        UU = [(a.U[:nx, :, None] * b.U[:nx, None, :]).reshape(nx, -1) for _, a, b in items]
-        VV = [(a.V[::nx, :, None] * b.V[::nx, None, :]).reshape(ny, -1) for _, a, b in items]
+        UU, VV = zip(*(_product_tables(a, b, shape) for _, a, b in items), strict=True)
         blocks.append(
             _Block(
                 slice(start_a, start_a + a0.width),
                 slice(start_b, start_b + b0.width),
-                dims,
+                _dims(a0, b0),
                 np.array([k for k, _, _ in items]),
                 np.stack(UU),
                 np.concatenate(VV),
@@ -284,11 +297,10 @@ def stiffness_plan(space: TrialSpace, shape: tuple[int, int]) -> StiffnessPlan:
 
 def _block_integral(block: _Block, v: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """Sum over the integrals of ``block`` of a^T diag(v_k) b (real v: (count, points))."""
-    pa, pb, qa, qb = block.dims
+    pa, pb, _, _ = block.dims
     C = v[block.integrals].reshape(len(block.integrals), *shape)
     A = np.matmul(C, block.UU).reshape(-1, pa * pb)  # (count n_eta, p_a p_b)
-    G = A.T @ block.VV  # [(i, j), (k, l)]
-    return G.reshape(pa, pb, qa, qb).transpose(2, 0, 3, 1).reshape(qa * pa, qb * pb)
+    return _to_columns(A.T @ block.VV, block.dims)
 
 
 def _factored_stiffness(space: TrialSpace, pairs: list, shape: tuple[int, int]) -> np.ndarray:

@@ -134,19 +134,22 @@ def _warn(message: str | None) -> None:
         print(message, file=sys.stderr)
 
 
+def _warn_all(warnings: tuple[str, ...]) -> None:
+    for w in warnings:
+        _warn(f"warning: {w}")
+
+
 def _load(path: str, overrides: dict[str, object] | None = None) -> Problem:
     """``load_problem``, printing its plausibility warnings."""
     problem = load_problem(path, overrides)
-    for w in problem.warnings:
-        _warn(f"warning: {w}")
+    _warn_all(problem.warnings)
     return problem
 
 
 def _prepare(path: str, overrides: dict[str, object] | None = None) -> Job:
     """``run.prepare``, printing the problem's plausibility warnings."""
     job = prepare(path, overrides)
-    for w in job.problem.warnings:
-        _warn(f"warning: {w}")
+    _warn_all(job.problem.warnings)
     return job
 
 
@@ -305,8 +308,7 @@ def cmd_flutter(args: argparse.Namespace) -> int:
         plots = plot_flutter(model, res, model.evaluate()["x_ref"], out_dir, problem.aircraft.name)
     summary["plots"] = [str(p) for p in plots]
     _warn(est.warning("flutter q"))
-    for note in res.notes:
-        _warn(f"warning: {note}")
+    _warn_all(res.notes)
     if args.json:
         print(json.dumps(summary))
         return 0

@@ -67,10 +67,17 @@ def weight_coefficients(space: DesignSpace, w_vec: np.ndarray) -> tuple[np.ndarr
     return space.P.T @ w_vec, float(w_vec @ space.p_fixed)
 
 
+def minimum_gauge_design(space: DesignSpace, w_vec: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The least-weight design within the bounds: every variable that weighs at the bound
+    of least weight (thicknesses at their minimum gauge), the others (ply angles) as in x."""
+    c, _ = weight_coefficients(space, w_vec)
+    return np.where(c > 0.0, space.lower, np.where(c < 0.0, space.upper, x))
+
+
 def minimum_weight(space: DesignSpace, w_vec: np.ndarray) -> float:
     """Least laminate weight within the bounds (every thickness at its minimum gauge)."""
     c, w_fixed = weight_coefficients(space, w_vec)
-    return float(w_fixed + np.sum(np.where(c > 0, c * space.lower, c * space.upper)))
+    return float(w_fixed + c @ minimum_gauge_design(space, w_vec, space.x0))
 
 
 def project(

@@ -261,9 +261,13 @@ class Sweep:
     labels: list[str]
 
 
+#: |lambda| / omega_1 below which a root counts as zero (the rigid roots at q = 0).
+ZERO_ROOT = 1e-6
+
+
 def _labels(lam0: np.ndarray, omega_ref: float) -> list[str]:
     """Name the q = 0 roots: rigid (near zero) or elastic mode j by frequency."""
-    zero = np.abs(lam0) < 1e-6 * omega_ref
+    zero = np.abs(lam0) < ZERO_ROOT * omega_ref
     freqs = sorted({round(abs(v.imag), 9) for v, z in zip(lam0, zero, strict=True) if not z})
     labels = []
     for v, z in zip(lam0, zero, strict=True):
@@ -320,7 +324,7 @@ def _predicted(prev: Roots, new: Roots, omega_ref: float) -> bool:
     zero (they leave it like sqrt(q)) are not held to it.
     """
     h = new.q - prev.q
-    moving = (np.abs(prev.lam) > 1e-6 * omega_ref) & (np.abs(new.lam) > 1e-6 * omega_ref)
+    moving = (np.abs(prev.lam) > ZERO_ROOT * omega_ref) & (np.abs(new.lam) > ZERO_ROOT * omega_ref)
     if not np.any(moving):
         return True
     la, lb = prev.lam[moving], new.lam[moving]
@@ -346,7 +350,7 @@ def _advance(
     prev = hist[-1]
     new = solve_roots(ae, q) if new is None else new
     # a root at zero (rigid) has an unbounded derivative there: predicted to stay put
-    at_zero = np.abs(prev.lam) <= 1e-6 * omega_ref
+    at_zero = np.abs(prev.lam) <= ZERO_ROOT * omega_ref
     pred = np.where(at_zero, prev.lam, prev.lam + prev.dlam_dq * (q - prev.q))
     perm, worst = _assign(prev, pred, new, omega_ref)
     new = new.take(perm)
@@ -463,7 +467,7 @@ def crossings(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[Crossing]:
             qa, qb = sw.q[k - 1], sw.q[k]
             la, lb = sw.lam[k - 1, b], sw.lam[k, b]
             da, db = sw.dlam_dq[k - 1, b].real, sw.dlam_dq[k, b].real
-            if abs(la) < 1e-6 * omega_ref:  # rigid roots: zero at q = 0
+            if abs(la) < ZERO_ROOT * omega_ref:  # rigid roots: zero at q = 0
                 if qa == 0.0 and lb.real > floor[k]:
                     found = _rigid_onset(ae, qb, lb, floor[k])
                     if found[1].imag >= 0.0:

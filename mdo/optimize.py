@@ -22,7 +22,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from mdo.convex import Projection, project, scp, weight_coefficients
+from mdo.convex import Projection, minimum_gauge_design, project, scp
 from mdo.design import DesignSpace, laminate_weight_vector
 from mdo.flutter import FlutterResult, analyse_flutter
 from mdo.model import StructuralModel, build_structural_model
@@ -179,8 +179,7 @@ def _minimum_gauge(
     """
     if spec.min_first_hz is not None or spec.min_separation_hz is not None:
         return None
-    c, _ = weight_coefficients(space, w_vec)
-    x = np.where(c > 0.0, space.lower, np.where(c < 0.0, space.upper, projection.x))
+    x = minimum_gauge_design(space, w_vec, projection.x)
     p = space.p(x)
     status, _, optimum = verify(model, spec, p, float(spec.q_required), True, "")
     if status != "converged" or optimum is None:

@@ -126,13 +126,21 @@ def _relative(name: str, quantity: str, a: float | None, b: float | None, tol: f
     return Difference(name, quantity, a, b, d, tol, d <= tol)
 
 
+def _frequency_rows(
+    name: str, prefix: str, ref: list[float], new: list[float], tol: float
+) -> list[Difference]:
+    """One relative difference per recorded frequency, named ``{prefix}f1 [Hz]``..."""
+    pairs = enumerate(zip(ref, new, strict=True), start=1)
+    return [_relative(name, f"{prefix}f{k} [Hz]", a, b, tol) for k, (a, b) in pairs]
+
+
 def compare_analysis(name: str, ref: dict[str, Any], again: dict[str, Any]) -> list[Difference]:
     """The re-analysed committed design (``reanalyse``) against the reference's values."""
     tol = {**DEFAULT_TOLERANCES, **ref.get("tolerances", {})}["analysis"]
     out = [_relative(name, "design q_flutter", ref.get("q_flutter"), again["q_flutter"], tol)]
-    for k, (a, b) in enumerate(zip(ref["frequencies_hz"], again["frequencies_hz"], strict=True)):
-        out.append(_relative(name, f"design f{k + 1} [Hz]", a, b, tol))
-    return out
+    return out + _frequency_rows(
+        name, "design ", ref["frequencies_hz"], again["frequencies_hz"], tol
+    )
 
 
 def compare(name: str, ref: dict[str, Any], new: dict[str, Any]) -> list[Difference]:
@@ -148,9 +156,9 @@ def compare(name: str, ref: dict[str, Any], new: dict[str, Any]) -> list[Differe
     for key in ("q_flutter", "lambda_a", "weight"):
         out.append(_relative(name, key, ref.get(key), new.get(key), tol[key]))
     if "frequencies_hz" in ref:  # references before 2026-12-17 have none
-        pairs = zip(ref["frequencies_hz"], new["frequencies_hz"], strict=True)
-        for k, (a, b) in enumerate(pairs):
-            out.append(_relative(name, f"f{k + 1} [Hz]", a, b, tol["frequencies"]))
+        out += _frequency_rows(
+            name, "", ref["frequencies_hz"], new["frequencies_hz"], tol["frequencies"]
+        )
     names = sorted(set(ref.get("design", {})) | set(new.get("design", {})))
     for n in names:
         a, b = ref["design"].get(n), new["design"].get(n)
