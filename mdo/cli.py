@@ -14,38 +14,19 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-
-from threadpoolctl import threadpool_limits
+from typing import TYPE_CHECKING
 
 from mdo import __version__
-from mdo import tradeoff as tr
 from mdo.basis import BASES
-from mdo.convex import allocate, weight_coefficients
-from mdo.design import laminate_weight_vector
 from mdo.files import OutputError, check_output_dir, claim_output_dir
-from mdo.flutter import FlutterResult, analyse_flutter
 from mdo.modes import AnalysisError
-from mdo.optimize import flutter_gradient, optimize_converged
-from mdo.plots import (
-    plot_convergence,
-    plot_flutter,
-    plot_modes,
-    plot_sweep,
-    plot_thickness_maps,
-)
-from mdo.problem import Problem, ProblemError, load_problem
-from mdo.refinement import refined_flutter, refined_modes
-from mdo.regression import (
-    compare,
-    compare_analysis,
-    format_table,
-    reanalyse,
-    reference_path,
-    run_problem,
-    write_reference,
-)
-from mdo.run import Job, prepare, report, write_results
-from mdo.studies import convergence_study, convergence_table, parameter_sweep, sweep_table
+from mdo.problem import ProblemError, load_problem
+from mdo.threads import single_blas_thread
+
+if TYPE_CHECKING:  # the commands import what they use: `mdo modes` loads no optimizer
+    from mdo.api import FlutterAnalysis
+    from mdo.problem import Problem
+    from mdo.run import Job
 
 EXIT_INPUT = 2
 EXIT_ANALYSIS = 3
@@ -148,6 +129,8 @@ def _load(path: str, overrides: dict[str, object] | None = None) -> Problem:
 
 def _prepare(path: str, overrides: dict[str, object] | None = None) -> Job:
     """``run.prepare``, printing the problem's plausibility warnings."""
+    from mdo.run import prepare
+
     job = prepare(path, overrides)
     _warn_all(job.problem.warnings)
     return job
@@ -155,28 +138,27 @@ def _prepare(path: str, overrides: dict[str, object] | None = None) -> Job:
 
 def cmd_modes(args: argparse.Namespace) -> int:
     """Free vibration of one problem file, with the discretisation error estimated."""
+    from mdo.api import analyse_modes
+
     problem = _load(args.file, _overrides(args))
-    refined = refined_modes(problem.aircraft)
-    model, res, est = refined.model, refined.result, refined.estimate
+    analysis = analyse_modes(problem)
+    model, res, est = analysis.model, analysis.modes, analysis.estimate
     ac = model.aircraft
     mats = model.evaluate()
     out_dir = _output_dir(args, ac.name)
-    plot = None if args.no_plots else plot_modes(model, res, mats["x_ref"], out_dir / "modes.png")
+    plot = None
+    if not args.no_plots:
+        from mdo.plots import plot_modes
+
+        plot = plot_modes(model, res, mats["x_ref"], out_dir / "modes.png")
     u = ac.units
     summary = {
         "name": ac.name,
         "boundary": ac.fuselage.boundary,
         "terms": ac.ritz.terms,
         "basis": ac.ritz.basis,
-        "level": ac.ritz.label,
         "units": u.describe(),
-        "rigid_modes": res.rigid,
-        "frequencies_hz": res.frequencies_hz.tolist(),
-        "omega_rad_s": res.omega.tolist(),
-        "omega": res.Omega.tolist(),
-        "omega_scale_s": res.omega_scale,
-        "error_estimate": {"elastic_frequencies": est.to_dict()},
-        "mass_condition": res.mass_condition,
+        **analysis.to_dict(),
         "wing_mass": mats["wing_mass"],
         "x_cm": mats["x_cm"] if model.free else None,
         "plot": str(plot) if plot else None,
@@ -218,6 +200,9 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 def cmd_convergence(args: argparse.Namespace) -> int:
     """Convergence of the first elastic frequencies with n."""
+    from mdo.plots import plot_convergence
+    from mdo.studies import convergence_study, convergence_table
+
     terms = parse_terms(args.terms)
     bases = BASES if args.basis == "both" else (args.basis,)
     problem = _load(args.file)
@@ -253,37 +238,15 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     return 0
 
 
-def flutter_summary(problem: Problem, res: FlutterResult) -> dict[str, object]:
-    """JSON-ready description of a flutter result (units of the problem file)."""
-    u = problem.aircraft.units
+def flutter_summary(problem: Problem, analysis: FlutterAnalysis) -> dict[str, object]:
+    """JSON-ready description of a flutter analysis (units of the problem file)."""
     return {
         "name": problem.aircraft.name,
         "boundary": problem.aircraft.fuselage.boundary,
-        "units": u.describe(),
+        "units": problem.aircraft.units.describe(),
         "mach": problem.flight.mach,
         "airspeed": problem.flight.airspeed,
-        "q_max": float(res.sweep.q[-1]),
-        "q_flutter": res.q_flutter,
-        "lambda_a": res.lambda_a,
-        "frequency_hz": res.frequency_hz,
-        "Omega": res.Omega,
-        "frequency_ratio": res.frequency_ratio,
-        "first_elastic_hz": res.omega_1 / (2 * math.pi),
-        "mechanism": res.mechanism,
-        "critical_mode": res.critical_mode,
-        "partner_mode": res.partner_mode,
-        "rigid_participation": res.rigid_participation,
-        "notes": list(res.notes),
-        "crossings": [
-            {
-                "q": c.q,
-                "lambda_a": c.q * res.lambda_a_per_q,
-                "kind": c.kind,
-                "mode": c.label,
-                "frequency_hz": abs(c.lam.imag) / (2 * math.pi),
-            }
-            for c in res.crossings
-        ],
+        **analysis.to_dict(),
     }
 
 
@@ -296,14 +259,16 @@ def _flutter_problem(args: argparse.Namespace, overrides: dict[str, object]) -> 
 
 def cmd_flutter(args: argparse.Namespace) -> int:
     """Flutter search of one problem file, with the discretisation error of q estimated."""
+    from mdo.api import analyse_flutter
+
     problem = _flutter_problem(args, _overrides(args))
-    refined = refined_flutter(problem.aircraft, problem.flight)
-    model, res, est = refined.model, refined.result, refined.estimate
-    summary = flutter_summary(problem, res)
-    summary["level"] = model.aircraft.ritz.label
-    summary["error_estimate"] = {"q_flutter": est.to_dict()}
+    analysis = analyse_flutter(problem)
+    model, res, est = analysis.model, analysis.result, analysis.estimate
+    summary = flutter_summary(problem, analysis)
     plots = []
     if not args.no_plots:
+        from mdo.plots import plot_flutter
+
         out_dir = _output_dir(args, problem.aircraft.name)
         plots = plot_flutter(model, res, model.evaluate()["x_ref"], out_dir, problem.aircraft.name)
     summary["plots"] = [str(p) for p in plots]
@@ -358,6 +323,7 @@ def parse_meshes(text: str) -> list[int]:
 def cmd_check(args: argparse.Namespace) -> int:
     """Ritz against an independent finite-element model (pyfe3d), side by side."""
     from mdo.fecheck import FELibraryMissing, fe_check, fe_check_table
+    from mdo.refinement import refined_flutter, refined_modes
 
     problem = _load(args.file, _overrides(args))
     modes = refined_modes(problem.aircraft)
@@ -399,7 +365,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def parse_range(text: str) -> tuple[str, list[float | int]]:
+def parse_setting_range(text: str) -> tuple[str, list[float | int]]:
     """'KEY=START:STOP:COUNT' -> (KEY, values); integers stay integers."""
     key, sep, spec = text.partition("=")
     parts = spec.split(":")
@@ -429,7 +395,11 @@ def _linspace(a: float, b: float, n: int) -> list[float]:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run one scalar input through modes and flutter."""
-    key, values = parse_range(args.set)
+    from mdo import tradeoff as tr
+    from mdo.plots import plot_sweep
+    from mdo.studies import parameter_sweep, sweep_table
+
+    key, values = parse_setting_range(args.set)
     base = _load(args.file, _overrides(args))
     try:
         with tr.dask_client(args.workers, args.scheduler) as client:
@@ -456,6 +426,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Optimize a problem file and write results/NAME/."""
+    from mdo.optimize import optimize_converged
+    from mdo.run import report, write_results
+
     job = _prepare(args.file, _overrides(args))
     ac = job.model.aircraft
     print(
@@ -477,59 +450,30 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_allocate(args: argparse.Namespace) -> int:
     """Where the next unit of weight should go: the budget-allocation LP at the start design."""
+    from mdo.allocation import weight_allocation
+    from mdo.plots import plot_thickness_maps
+
     job = _prepare(args.file, _overrides(args))
     model, space = job.model, job.space
     ac = model.aircraft
-    w_vec = laminate_weight_vector(model, ac.units.g)
-    x = space.x0
-    res = analyse_flutter(model, space.p(x))
-    if res.q_flutter is None or res.q_flutter == 0.0:
-        raise AnalysisError("the design has no positive flutter q to differentiate")
-    grad = flutter_gradient(model, space, x, res)
-    c, w_fixed = weight_coefficients(space, w_vec)
-    extra = args.extra if args.extra is not None else 0.01 * float(c @ x)
-    alloc = allocate(space, w_vec, x, grad, extra, args.radius)
+    study = weight_allocation(job, args.extra, args.radius)
+    res, extra, alloc, rows = study, study.extra, study.allocation, study.rows()
     out_dir = _output_dir(args, ac.name)
-    layers = sorted({j for g in job.groups if g.kind == "thickness" for j in g.layers})
+    x = space.x0
     plot = (
         plot_thickness_maps(
             model,
             space.p(x),
             space.p(x + alloc.dx),
-            layers,
+            job.thickness_layers,
             out_dir / "allocation.png",
             f"{ac.name} allocation",
         )
-        if layers
+        if job.thickness_layers
         else None
     )
-    rows = [
-        {
-            "name": n,
-            "unit": u,
-            "dq_dx": float(gq),
-            "weight_per_unit": float(ci),
-            "dq_per_weight": float(gq / ci) if ci else None,
-            "step": float(d),
-            "dq": float(gain),
-            "dweight": float(dw),
-        }
-        for n, u, gq, ci, d, gain, dw in zip(
-            space.names, space.units, grad, c, alloc.dx, alloc.gain, alloc.weight, strict=True
-        )
-    ]
     if args.json:
-        print(
-            json.dumps(
-                {
-                    "q_flutter": res.q_flutter,
-                    "extra_weight": extra,
-                    "predicted_dq": alloc.predicted,
-                    "rows": rows,
-                    "plot": str(plot) if plot else None,
-                }
-            )
-        )
+        print(json.dumps({**study.to_dict(), "plot": str(plot) if plot else None}))
         return 0
     u = ac.units
     print(
@@ -555,6 +499,16 @@ def cmd_allocate(args: argparse.Namespace) -> int:
 
 def cmd_regress(args: argparse.Namespace) -> int:
     """Re-run shipped optimizations and compare with the committed references."""
+    from mdo.regression import (
+        compare,
+        compare_analysis,
+        format_table,
+        reanalyse,
+        reference_path,
+        run_problem,
+        write_reference,
+    )
+
     files = [Path(f) for f in args.files] or sorted(
         p for p in Path("problems").glob("*.toml") if "[design]" in p.read_text(encoding="utf-8")
     )
@@ -594,6 +548,8 @@ def cmd_regress(args: argparse.Namespace) -> int:
 
 def cmd_tradeoff(args: argparse.Namespace) -> int:
     """Weight-vs-flutter trade-off: one optimization per budget (or required q)."""
+    from mdo import tradeoff as tr
+
     flag, text = ("--budgets", args.budgets) if args.budgets else ("--q-required", args.q_required)
     try:
         values = tr.parse_range(text, flag)
@@ -735,7 +691,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     where = getattr(args, "file", None) or args.command
     try:
-        with threadpool_limits(limits=1, user_api="blas"):
+        with single_blas_thread():
             return args.func(args)
     except (ProblemError, UsageError, OutputError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -80,6 +80,22 @@ def minimum_weight(space: DesignSpace, w_vec: np.ndarray) -> float:
     return float(w_fixed + c @ minimum_gauge_design(space, w_vec, space.x0))
 
 
+def check_budget(
+    space: DesignSpace, w_vec: np.ndarray, budget: float | None, force: str = ""
+) -> None:
+    """Raise ``BudgetError`` when ``budget`` is below the minimum achievable weight
+    (``force``: the unit the message quotes)."""
+    if budget is None:
+        return
+    w_min = minimum_weight(space, w_vec)
+    if w_min > budget:
+        unit = f" {force}" if force else ""
+        raise BudgetError(
+            f"budget {budget:.6g}{unit} is below the minimum achievable laminate weight"
+            f" {w_min:.6g}{unit} (every designed thickness at its gauge)"
+        )
+
+
 def project(
     space: DesignSpace, w_vec: np.ndarray, budget: float | None, x: np.ndarray
 ) -> Projection:
@@ -98,12 +114,7 @@ def project(
     )
     if feasible:
         return Projection(np.asarray(x, dtype=float), False, 0.0, 0.0)
-    if budget is not None and minimum_weight(space, w_vec) > budget:
-        raise BudgetError(
-            f"weight budget {budget:.6g} is below the minimum achievable "
-            f"laminate weight {minimum_weight(space, w_vec):.6g} at the "
-            "minimum gauges"
-        )
+    check_budget(space, w_vec, budget)
     y = cp.Variable(space.size)
     z = (y - x) / space.scale
     cons = [y >= space.lower, y <= space.upper]

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -458,47 +459,14 @@ def crossings(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[Crossing]:
     ends are stable, the maximum is searched when its cubic Hermite estimate is
     within HUMP_SEARCH of zero, so a hump between grid points is not missed.
     """
-    out: list[Crossing] = []
-    n_q, n_b = sw.lam.shape
     floor = ROUNDOFF * np.max(np.abs(sw.lam), axis=1)  # per sample: no sign below it
     slope_floor = ROUNDOFF * np.max(np.abs(sw.dlam_dq[0]))
-    for b in range(n_b):
-        for k in range(1, n_q):
-            qa, qb = sw.q[k - 1], sw.q[k]
-            la, lb = sw.lam[k - 1, b], sw.lam[k, b]
-            da, db = sw.dlam_dq[k - 1, b].real, sw.dlam_dq[k, b].real
-            if abs(la) < ZERO_ROOT * omega_ref:  # rigid roots: zero at q = 0
-                if qa == 0.0 and lb.real > floor[k]:
-                    found = _rigid_onset(ae, qb, lb, floor[k])
-                    if found[1].imag >= 0.0:
-                        out.append(Crossing(found[0], "onset", b, _name(sw.labels[b]), found[1]))
-                continue
-            ra, rb = la.real, lb.real
-            unstable_a, unstable_b = ra > floor[k - 1], rb > floor[k]
-            if qa == 0.0:
-                # roots at q = 0 are undamped up to round-off: the sign just above
-                # zero is that of the exact derivative d Re(lambda)/dq there
-                if da > slope_floor:
-                    if la.imag >= 0.0:
-                        out.append(Crossing(0.0, "onset", b, _name(sw.labels[b]), complex(la)))
-                    continue
-                ra, unstable_a = -abs(ra) - 1e-300, False
-            segs: list[tuple[float, complex, float, complex]] = []
-            if unstable_a != unstable_b:
-                segs.append((qa, la, qb, lb))
-            elif not unstable_a and not unstable_b and da > 0.0 > db:
-                peak = _hermite_peak(ra, rb, da * (qb - qa), db * (qb - qa))
-                if peak > HUMP_SEARCH * max(ra, rb):
-                    qm, lm = _hump_peak(ae, qa, la, qb, lb)
-                    if lm.real > floor[k]:
-                        segs += [(qa, la, qm, lm), (qm, lm, qb, lb)]
-            for s_qa, s_la, s_qb, s_lb in segs:
-                start_stable = s_la.real < 0.0 or s_qa == qa and not unstable_a
-                q_star, lam = _refine_from(ae, s_qa, s_la, s_qb, s_lb, start_stable, floor[k])
-                if lam.imag < -1e-9 * abs(lam):
-                    continue  # the conjugate partner reports it
-                kind = "onset" if start_stable else "restabilisation"
-                out.append(Crossing(q_star, kind, b, _name(sw.labels[b]), lam))
+    out = [
+        c
+        for b in range(sw.lam.shape[1])
+        for k in range(1, len(sw.q))
+        for c in _interval_crossings(ae, sw, b, k, floor, slope_floor, omega_ref)
+    ]
     first = min((c.q for c in out if c.kind == "onset"), default=math.inf)
     out += _hidden_coalescences(ae, sw, omega_ref, first)
     out.sort(key=lambda c: c.q)
@@ -507,6 +475,64 @@ def crossings(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[Crossing]:
         if not any(c.kind == u.kind and abs(c.q - u.q) <= 1e-9 * max(c.q, 1e-300) for u in unique):
             unique.append(c)
     return unique
+
+
+def _interval_crossings(
+    ae: Aeroelastic,
+    sw: Sweep,
+    b: int,
+    k: int,
+    floor: np.ndarray,
+    slope_floor: float,
+    omega_ref: float,
+) -> list[Crossing]:
+    """The crossings of branch b between samples k - 1 and k (``crossings``)."""
+    qa, qb = sw.q[k - 1], sw.q[k]
+    la, lb = sw.lam[k - 1, b], sw.lam[k, b]
+    name = _name(sw.labels[b])
+    if abs(la) < ZERO_ROOT * omega_ref:  # rigid roots: zero at q = 0
+        if qa == 0.0 and lb.real > floor[k]:
+            q_star, lam = _rigid_onset(ae, qb, lb, floor[k])
+            if lam.imag >= 0.0:
+                return [Crossing(q_star, "onset", b, name, lam)]
+        return []
+    da = sw.dlam_dq[k - 1, b].real
+    ra, unstable_a = la.real, la.real > floor[k - 1]
+    if qa == 0.0:
+        # roots at q = 0 are undamped up to round-off: the sign just above
+        # zero is that of the exact derivative d Re(lambda)/dq there
+        if da > slope_floor:
+            return [Crossing(0.0, "onset", b, name, complex(la))] if la.imag >= 0.0 else []
+        ra, unstable_a = -abs(ra) - 1e-300, False
+    out = []
+    for s_qa, s_la, s_qb, s_lb in _sign_segments(ae, sw, b, k, ra, unstable_a, floor[k]):
+        start_stable = s_la.real < 0.0 or s_qa == qa and not unstable_a
+        q_star, lam = _refine_from(ae, s_qa, s_la, s_qb, s_lb, start_stable, floor[k])
+        if lam.imag < -1e-9 * abs(lam):
+            continue  # the conjugate partner reports it
+        kind = "onset" if start_stable else "restabilisation"
+        out.append(Crossing(q_star, kind, b, name, lam))
+    return out
+
+
+def _sign_segments(
+    ae: Aeroelastic, sw: Sweep, b: int, k: int, ra: float, unstable_a: bool, floor: float
+) -> list[tuple[float, complex, float, complex]]:
+    """Sub-intervals (qa, la, qb, lb) of samples k - 1 .. k with one sign change of
+    branch b: the interval itself, or the two sides of a hump found inside it."""
+    qa, qb = sw.q[k - 1], sw.q[k]
+    la, lb = sw.lam[k - 1, b], sw.lam[k, b]
+    rb, unstable_b = lb.real, lb.real > floor
+    if unstable_a != unstable_b:
+        return [(qa, la, qb, lb)]
+    da, db = sw.dlam_dq[k - 1, b].real, sw.dlam_dq[k, b].real
+    if unstable_a or not da > 0.0 > db:
+        return []
+    peak = _hermite_peak(ra, rb, da * (qb - qa), db * (qb - qa))
+    if peak <= HUMP_SEARCH * max(ra, rb):
+        return []
+    qm, lm = _hump_peak(ae, qa, la, qb, lb)
+    return [(qa, la, qm, lm), (qm, lm, qb, lb)] if lm.real > floor else []
 
 
 def _pair_roots(ae: Aeroelastic, q: float, qa: float, qb: float, pair: np.ndarray) -> list[complex]:
@@ -877,6 +903,43 @@ class FlutterResult:
         if share is not None and RIGID_LABEL in self.sweep.labels:
             branches += f", rigid-body participation {100.0 * share:.0f} %"
         return f"{self.mechanism} ({branches})"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (units of the problem file; non-finite numbers as None).
+
+        The one serialisation of a flutter result: the CLI's JSON, summary.json,
+        trade-off points and regression records all take theirs from it.
+        """
+        return {
+            "q_max": _json_number(self.sweep.q[-1]),
+            "q_flutter": _json_number(self.q_flutter),
+            "lambda_a": _json_number(self.lambda_a),
+            "frequency_hz": _json_number(self.frequency_hz),
+            "Omega": _json_number(self.Omega),
+            "frequency_ratio": _json_number(self.frequency_ratio),
+            "first_elastic_hz": _json_number(self.omega_1 / (2 * math.pi)),
+            "mechanism": self.mechanism,
+            "description": self.description,
+            "critical_mode": self.critical_mode,
+            "partner_mode": self.partner_mode,
+            "rigid_participation": _json_number(self.rigid_participation),
+            "notes": list(self.notes),
+            "crossings": [
+                {
+                    "q": _json_number(c.q),
+                    "lambda_a": _json_number(c.q * self.lambda_a_per_q),
+                    "kind": c.kind,
+                    "mode": c.label,
+                    "frequency_hz": _json_number(abs(c.lam.imag) / (2 * math.pi)),
+                }
+                for c in self.crossings
+            ],
+        }
+
+
+def _json_number(value: float | None) -> float | None:
+    """A float for JSON: None for None, NaN or infinity."""
+    return None if value is None or not math.isfinite(value) else float(value)
 
 
 #: q_max / aerodynamic scale below which the aerodynamic terms change the roots by

@@ -200,6 +200,11 @@ class StructuralModel:
         return self.aircraft.fuselage.boundary == "free"
 
     @property
+    def rigid(self) -> int:
+        """Number of rigid-body coordinates (plunge and pitch): 2 free, 0 clamped."""
+        return 2 if self.free else 0
+
+    @property
     def output_names(self) -> tuple[str, ...]:
         """Names of the outputs of ``evaluate`` and ``function``."""
         return OUTPUTS if self.flight is None else OUTPUTS + AERO_OUTPUTS

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -63,6 +64,23 @@ class Modes:
         """Nondimensional frequencies of Eq. (43)."""
         return self.omega * self.omega_scale
 
+    @property
+    def elastic_frequencies_hz(self) -> np.ndarray:
+        """Natural frequencies of the elastic modes [Hz] (the rigid-body zeros left out)."""
+        return self.frequencies_hz[self.rigid :]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (frequencies of every mode, rigid ones first)."""
+        return {
+            "rigid_modes": self.rigid,
+            "frequencies_hz": self.frequencies_hz.tolist(),
+            "elastic_frequencies_hz": self.elastic_frequencies_hz.tolist(),
+            "omega_rad_s": self.omega.tolist(),
+            "omega": self.Omega.tolist(),
+            "omega_scale_s": self.omega_scale,
+            "mass_condition": self.mass_condition,
+        }
+
 
 def generalized_eigh(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """Symmetric-definite eigenproblem K v = lam M v, ascending; raises AnalysisError.
@@ -92,7 +110,7 @@ def free_vibration(model: StructuralModel, p: np.ndarray | None = None) -> Modes
     mats = model.evaluate(p)
     M, Kc = mats["M"], mats["Kc"]
     lam, vec, cond = generalized_eigh(Kc, M)
-    rigid = 2 if model.free else 0
+    rigid = model.rigid
     tol = ZERO_EIGENVALUE * max(abs(lam[-1]), 1.0)
     if lam[0] < -tol:
         raise AnalysisError(

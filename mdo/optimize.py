@@ -91,6 +91,16 @@ class OptimizationSpec:
         """s_k = k / L."""
         return tuple((k + 1) / self.levels for k in range(self.levels))
 
+    @property
+    def budget_limit(self) -> float | None:
+        """The weight budget that constrains the design (max-flutter), else None."""
+        return self.weight_budget if self.objective == "max-flutter" else None
+
+    @property
+    def frequency_constrained(self) -> bool:
+        """True when a natural-frequency constraint is set."""
+        return self.min_first_hz is not None or self.min_separation_hz is not None
+
     def bound(self) -> np.ndarray:
         """Upper bound of each damping constraint (level by level, K per level)."""
         s = np.repeat(self.level_fractions, self.modes)
@@ -103,7 +113,7 @@ class OptimizationResult:
 
     status: str
     reason: str
-    ipopt_status: str
+    solver_status: str
     iterations: int
     x0: np.ndarray
     x: np.ndarray
@@ -161,53 +171,80 @@ class FinerCheck:
         }
 
 
-def _minimum_gauge(
+@dataclass(frozen=True)
+class _Start:
+    """What every solver path of ``optimize`` starts from.
+
+    Attributes
+    ----------
+    baseline : FlutterResult
+        Flutter of the nominal design.
+    w_vec : np.ndarray
+        Laminate weight per parameter (weight = w_vec @ p) [force].
+    weight0 : float
+        Weight of the nominal design [force].
+    projection : Projection
+        The start design moved into the budget and the gauges.
+    q_ref : float
+        Reference q of the damping constraint: the baseline's flutter q
+        (max-flutter, the NLP bound is beta = s q_ref) or q_required (min-weight).
+    t0 : float
+        ``time.perf_counter()`` when the optimization began.
+    """
+
+    baseline: FlutterResult
+    w_vec: np.ndarray
+    weight0: float
+    projection: Projection
+    q_ref: float
+    t0: float
+
+    def result(self, spec: OptimizationSpec, **fields: Any) -> OptimizationResult:
+        """An ``OptimizationResult`` from this start; ``fields`` override the defaults
+        (nothing moved: the projected start design, its weight, no iterations)."""
+        x0 = self.projection.x
+        defaults: dict[str, Any] = {
+            "iterations": 0,
+            "x0": x0,
+            "x": x0,
+            "beta": self.q_ref,
+            "weight0": self.weight0,
+            "weight": self.weight0,
+            "baseline": self.baseline,
+            "optimum": None,
+            "history": {},
+            "active": [],
+            "evaluations": 0,
+            "solver": spec.solver,
+            "projection": self.projection,
+        }
+        seconds = time.perf_counter() - self.t0
+        return OptimizationResult(**{**defaults, "seconds": seconds, **fields})
+
+
+def _start(
     model: StructuralModel,
     space: DesignSpace,
     spec: OptimizationSpec,
-    w_vec: np.ndarray,
-    weight0: float,
-    baseline: FlutterResult,
-    projection: Projection,
-    t0: float,
-) -> OptimizationResult | None:
-    """The minimum-gauge design when it already meets q_required (min-weight), else None.
-
-    Every variable that weighs goes to the bound of least weight; the others
-    (ply angles) keep their start values. The design is verified like any
-    optimum (full flutter search, first onset not below q_required).
-    """
-    if spec.min_first_hz is not None or spec.min_separation_hz is not None:
-        return None
-    x = minimum_gauge_design(space, w_vec, projection.x)
-    p = space.p(x)
-    status, _, optimum = verify(model, spec, p, float(spec.q_required), True, "")
-    if status != "converged" or optimum is None:
-        return None
-    reason = (
-        f"q_required = {spec.q_required:.6g} is already met at the minimum gauges (first"
-        f" onset at q = {optimum.q_flutter:.6g}): the minimum-gauge design is the optimum,"
-        " no NLP was solved"
-    )
-    return OptimizationResult(
-        "converged",
-        reason,
-        "not run: minimum gauge meets q_required",
-        0,
-        projection.x,
-        x,
-        float(spec.q_required),
-        weight0,
-        float(w_vec @ p),
-        baseline,
-        optimum,
-        {},
-        [],
-        time.perf_counter() - t0,
-        0,
-        spec.solver,
-        projection,
-    )
+    g: float,
+    x_start: np.ndarray | None,
+) -> _Start:
+    """Baseline flutter, weights and the projected start (raises AnalysisError)."""
+    if model.flight is None:
+        raise AnalysisError("optimization needs a [flight] section")
+    t0 = time.perf_counter()
+    baseline = analyse_flutter(model, space.p(space.x0))
+    w_vec = laminate_weight_vector(model, g)
+    start = space.x0 if x_start is None else np.asarray(x_start, dtype=float)
+    projection = project(space, w_vec, spec.budget_limit, start)
+    if spec.objective == "max-flutter" and baseline.q_flutter is None:
+        raise AnalysisError(
+            "the baseline design does not flutter below q_max: raise "
+            "flight.q_max or flight.lambda_a_max"
+        )
+    q_ref = baseline.q_flutter if spec.objective == "max-flutter" else float(spec.q_required)
+    weight0 = float(w_vec @ space.p(space.x0))
+    return _Start(baseline, w_vec, weight0, projection, q_ref, t0)
 
 
 def optimize(
@@ -217,79 +254,126 @@ def optimize(
     g: float,
     x_start: np.ndarray | None = None,
 ) -> OptimizationResult:
-    """Solve the NLP from ``x_start`` (default: the nominal design clipped to the bounds)."""
-    flight = model.flight
-    if flight is None:
-        raise AnalysisError("optimization needs a [flight] section")
-    t0 = time.perf_counter()
-    baseline = analyse_flutter(model, space.p(space.x0))
-    w_vec = laminate_weight_vector(model, g)
-    weight0 = float(w_vec @ space.p(space.x0))
-    start = space.x0 if x_start is None else np.asarray(x_start, dtype=float)
-    budget_limit = spec.weight_budget if spec.objective == "max-flutter" else None
-    projection = project(space, w_vec, budget_limit, start)
-    x0 = projection.x
-    if spec.objective == "max-flutter":
-        if baseline.q_flutter is None:
-            raise AnalysisError(
-                "the baseline design does not flutter below q_max: raise "
-                "flight.q_max or flight.lambda_a_max"
-            )
-        q_ref = baseline.q_flutter
-    else:
-        q_ref = spec.q_required
-        met = _minimum_gauge(model, space, spec, w_vec, weight0, baseline, projection, t0)
+    """Solve the NLP from ``x_start`` (default: the nominal design clipped to the bounds).
+
+    A minimum-weight problem whose minimum-gauge design already flutters above
+    q_required returns that design without an NLP; otherwise Ipopt (or the
+    convex SCP path, ``solver = "scp"``) solves it, and the optimum is verified
+    by a full flutter search (``verify``).
+    """
+    start = _start(model, space, spec, g, x_start)
+    if spec.objective == "min-weight":
+        met = _minimum_gauge(model, space, spec, start)
         if met is not None:
             return met
     if spec.solver == "scp":
-        return _optimize_scp(model, space, spec, baseline, w_vec, weight0, q_ref, projection, t0)
-    n = space.size
-    z = ca.MX.sym("z", n)
-    x = z * ca.DM(space.scale)
-    p = ca.mtimes(ca.DM(space.P), x) + ca.DM(space.p_fixed)
-    m = model.evaluate()["M"].shape[0]
-    dspec = DampingSpec(
-        spec.level_fractions, spec.modes, flight.airspeed, model.free, baseline.omega_1
+        return _optimize_scp(model, space, spec, start)
+    return _optimize_ipopt(model, space, spec, start)
+
+
+def _minimum_gauge(
+    model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start
+) -> OptimizationResult | None:
+    """The minimum-gauge design when it already meets q_required (min-weight), else None.
+
+    Every variable that weighs goes to the bound of least weight; the others
+    (ply angles) keep their start values. The design is verified like any
+    optimum (full flutter search, first onset not below q_required).
+    """
+    if spec.frequency_constrained:
+        return None
+    x = minimum_gauge_design(space, start.w_vec, start.projection.x)
+    p = space.p(x)
+    status, _, optimum = verify(model, spec, p, start.q_ref, True, "")
+    if status != "converged" or optimum is None:
+        return None
+    reason = (
+        f"q_required = {spec.q_required:.6g} is already met at the minimum gauges (first"
+        f" onset at q = {optimum.q_flutter:.6g}): the minimum-gauge design is the optimum,"
+        " no NLP was solved"
     )
+    return start.result(
+        spec,
+        status="converged",
+        reason=reason,
+        solver_status="not run: minimum gauge meets q_required",
+        x=x,
+        weight=float(start.w_vec @ p),
+        optimum=optimum,
+    )
+
+
+def damping_spec(model: StructuralModel, spec: OptimizationSpec, omega_ref: float) -> DampingSpec:
+    """The damping constraint of ``spec`` on ``model`` (roots scaled by ``omega_ref``)."""
+    return DampingSpec(
+        spec.level_fractions, spec.modes, model.flight.airspeed, model.free, omega_ref
+    )
+
+
+@dataclass(frozen=True)
+class _NLP:
+    """The CasADi NLP of ``optimize``: problem, start, bounds and its callbacks."""
+
+    problem: dict[str, Any]
+    bounds: dict[str, np.ndarray]
+    damping: DesignDampingCallback
+    frequencies: FrequencyCallback | None
+
+
+def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start) -> _NLP:
+    """Variables z = x / scale (and beta / q_ref for max-flutter), objective, constraints.
+
+    Constraints: the damping values below ``spec.bound()``, the weight within the
+    budget (max-flutter), and the optional frequency constraints, all scaled to O(1).
+    """
+    z = ca.MX.sym("z", space.size)
+    p = ca.mtimes(ca.DM(space.P), z * ca.DM(space.scale)) + ca.DM(space.p_fixed)
+    maximise = spec.objective == "max-flutter"
     cb = DesignDampingCallback(
-        "damping", DesignDamping(model, space, dspec), q_ref, spec.objective == "max-flutter"
+        "damping",
+        DesignDamping(model, space, damping_spec(model, spec, start.baseline.omega_1)),
+        start.q_ref,
+        maximise,
     )
-    weight = ca.dot(ca.DM(w_vec), p)
-    if spec.objective == "max-flutter":
-        bt = ca.MX.sym("beta")
-        w = ca.vertcat(z, bt)
-        objective = -bt
-        w0 = np.concatenate([x0 / space.scale, [0.95]])
-        lbw = np.concatenate([space.lower / space.scale, [0.05]])
-        ubw = np.concatenate([space.upper / space.scale, [BETA_CAP]])
-        budget = spec.weight_budget
+    weight = ca.dot(ca.DM(start.w_vec), p) / start.weight0
+    x0, lo, hi = (
+        start.projection.x / space.scale,
+        space.lower / space.scale,
+        space.upper / space.scale,
+    )
+    if maximise:
+        beta = ca.MX.sym("beta")
+        w, objective = ca.vertcat(z, beta), -beta
+        x0, lo, hi = np.append(x0, 0.95), np.append(lo, 0.05), np.append(hi, BETA_CAP)
     else:
-        w = z
-        objective = weight / weight0
-        w0, lbw, ubw = x0 / space.scale, space.lower / space.scale, space.upper / space.scale
-        budget = None
+        w, objective = z, weight
     damping = cb(w)
-    cons = [damping]
-    lbg = [-np.inf * np.ones(damping.shape[0])]
-    ubg = [spec.bound()]
-    if budget is not None:
-        cons.append(weight / weight0)
-        lbg.append([-np.inf])
-        ubg.append([budget / weight0])
+    cons = [(damping, np.full(damping.shape[0], -np.inf), spec.bound())]
+    if maximise:
+        cons.append((weight, [-np.inf], [spec.weight_budget / start.weight0]))
     fcb = None
-    if spec.min_first_hz is not None or spec.min_separation_hz is not None:
-        fcb = FrequencyCallback("frequencies", m, 2 if model.free else 0, 2)
+    if spec.frequency_constrained:
+        fcb = FrequencyCallback("frequencies", model.evaluate()["M"].shape[0], model.rigid, 2)
         mats = model.function.call({"p": p})
         freqs = fcb(ca.vertcat(ca.vec(mats["M"]), ca.vec(mats["Kc"])))
         if spec.min_first_hz is not None:
-            cons.append(freqs[0] / spec.min_first_hz)
-            lbg.append([1.0])
-            ubg.append([np.inf])
+            cons.append((freqs[0] / spec.min_first_hz, [1.0], [np.inf]))
         if spec.min_separation_hz is not None:
-            cons.append((freqs[1] - freqs[0]) / spec.min_separation_hz)
-            lbg.append([1.0])
-            ubg.append([np.inf])
-    opts = {
+            cons.append(((freqs[1] - freqs[0]) / spec.min_separation_hz, [1.0], [np.inf]))
+    g, lbg, ubg = zip(*cons, strict=True)
+    bounds = {
+        "x0": x0,
+        "lbx": lo,
+        "ubx": hi,
+        "lbg": np.concatenate(lbg),
+        "ubg": np.concatenate(ubg),
+    }
+    return _NLP({"x": w, "f": objective, "g": ca.vertcat(*g)}, bounds, cb, fcb)
+
+
+def ipopt_options(spec: OptimizationSpec) -> dict[str, Any]:
+    """Ipopt settings: limited-memory Hessian, hard bounds, the file's ``design.ipopt`` last."""
+    opts: dict[str, Any] = {
         "ipopt.hessian_approximation": "limited-memory",
         "ipopt.tol": 1e-7,
         "ipopt.bound_relax_factor": 0.0,  # gauges and the weight budget are hard limits
@@ -298,71 +382,57 @@ def optimize(
         "ipopt.print_level": 5,
         "print_time": False,
     }
-    opts.update({f"ipopt.{k}": val for k, val in spec.ipopt.items()})
-    solver = ca.nlpsol(
-        "flutter_nlp", "ipopt", {"x": w, "f": objective, "g": ca.vertcat(*cons)}, opts
-    )
+    return {**opts, **{f"ipopt.{k}": val for k, val in spec.ipopt.items()}}
+
+
+def _optimize_ipopt(
+    model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start
+) -> OptimizationResult:
+    """Ipopt on the NLP (exact damping gradients), then the verification of its optimum."""
+    nlp = _nlp(model, space, spec, start)
+    solver = ca.nlpsol("flutter_nlp", "ipopt", nlp.problem, ipopt_options(spec))
     try:
-        sol = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+        sol = solver(**nlp.bounds)
     except RuntimeError as exc:
-        detail = "; ".join(cb.failures[-1:]) or str(exc).strip().splitlines()[-1]
-        return OptimizationResult(
-            "failed",
-            f"Ipopt stopped: {detail}",
-            "error",
-            0,
-            x0,
-            x0,
-            q_ref if spec.objective == "max-flutter" else float(q_ref),
-            weight0,
-            weight0,
-            baseline,
-            None,
-            {},
-            [],
-            time.perf_counter() - t0,
-            cb.evaluations,
-            "ipopt",
-            projection,
+        detail = "; ".join(nlp.damping.failures[-1:]) or str(exc).strip().splitlines()[-1]
+        return start.result(
+            spec,
+            status="failed",
+            reason=f"Ipopt stopped: {detail}",
+            solver_status="error",
+            evaluations=nlp.damping.evaluations,
         )
     stats = solver.stats()
     w_opt = np.asarray(sol["x"]).ravel()
     # Ipopt relaxes bounds by ~1e-8: clip, so the minimum gauge holds exactly (the
     # verification below runs on the clipped design)
-    x_opt = np.clip(w_opt[:n] * space.scale, space.lower, space.upper)
-    beta_opt = float(w_opt[n] * q_ref) if spec.objective == "max-flutter" else float(q_ref)
+    x_opt = np.clip(w_opt[: space.size] * space.scale, space.lower, space.upper)
+    maximise = spec.objective == "max-flutter"
+    beta_opt = float(w_opt[space.size] * start.q_ref) if maximise else start.q_ref
     p_opt = space.p(x_opt)
-    weight_opt = float(w_vec @ p_opt)
-    ipopt_status = str(stats.get("return_status", "unknown"))
-    its = stats.get("iterations", {})
-    history = {k: [float(v) for v in its.get(k, [])] for k in ("obj", "inf_pr", "inf_du")}
-    g_opt = np.asarray(sol["g"]).ravel()
-    active = _active(space, spec, x_opt, g_opt, budget, weight0)
-    why = f"Ipopt returned {ipopt_status}"
-    if cb.failures:
-        why += f" (analysis failed at {len(cb.failures)} trial points: {cb.failures[-1]})"
-    status, reason, optimum = verify(model, spec, p_opt, beta_opt, ipopt_status in CONVERGED, why)
-    if status == "converged" and fcb is not None:
+    solver_status = str(stats.get("return_status", "unknown"))
+    why = f"Ipopt returned {solver_status}"
+    if nlp.damping.failures:
+        failures = nlp.damping.failures
+        why += f" (analysis failed at {len(failures)} trial points: {failures[-1]})"
+    status, reason, optimum = verify(model, spec, p_opt, beta_opt, solver_status in CONVERGED, why)
+    if status == "converged" and nlp.frequencies is not None:
         reason = _frequency_violation(model, spec, p_opt)
         status = "failed" if reason else status
-    return OptimizationResult(
-        status,
-        reason,
-        ipopt_status,
-        int(stats.get("iter_count", 0)),
-        x0,
-        x_opt,
-        beta_opt,
-        weight0,
-        weight_opt,
-        baseline,
-        optimum,
-        history,
-        active,
-        time.perf_counter() - t0,
-        cb.evaluations,
-        "ipopt",
-        projection,
+    its = stats.get("iterations", {})
+    return start.result(
+        spec,
+        status=status,
+        reason=reason,
+        solver_status=solver_status,
+        iterations=int(stats.get("iter_count", 0)),
+        x=x_opt,
+        beta=beta_opt,
+        weight=float(start.w_vec @ p_opt),
+        optimum=optimum,
+        history={k: [float(v) for v in its.get(k, [])] for k in ("obj", "inf_pr", "inf_du")},
+        active=_active(space, spec, x_opt, np.asarray(sol["g"]).ravel(), start.weight0),
+        evaluations=nlp.damping.evaluations,
     )
 
 
@@ -428,63 +498,45 @@ def optimize_converged(
 
 
 def _optimize_scp(
-    model: StructuralModel,
-    space: DesignSpace,
-    spec: OptimizationSpec,
-    baseline: FlutterResult,
-    w_vec: np.ndarray,
-    weight0: float,
-    q_ref: float,
-    projection: Projection,
-    t0: float,
+    model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start
 ) -> OptimizationResult:
     """The same problem with sequential convex programming (``mdo.convex.scp``)."""
-    dspec = DampingSpec(
-        spec.level_fractions, spec.modes, model.flight.airspeed, model.free, baseline.omega_1
-    )
-    budget = spec.weight_budget if spec.objective == "max-flutter" else None
     res = scp(
         model,
         space,
-        dspec,
+        damping_spec(model, spec, start.baseline.omega_1),
         spec.bound(),
-        w_vec,
+        start.w_vec,
         spec.objective,
-        budget,
-        q_ref,
-        projection.x,
+        spec.budget_limit,
+        start.q_ref,
+        start.projection.x,
         max_iter=3 * int(spec.ipopt.get("max_iter", 100)),
     )
     p_opt = space.p(res.x)
     status, reason, optimum = verify(
         model, spec, p_opt, res.beta, res.ok, f"SCP stopped: {res.message}"
     )
-    return OptimizationResult(
-        status,
-        reason,
-        res.message,
-        res.iterations,
-        projection.x,
-        res.x,
-        res.beta,
-        weight0,
-        float(w_vec @ p_opt),
-        baseline,
-        optimum,
-        res.history,
-        [],
-        time.perf_counter() - t0,
-        res.evaluations,
-        "scp",
-        projection,
-        res.solve_seconds,
+    return start.result(
+        spec,
+        status=status,
+        reason=reason,
+        solver_status=res.message,
+        iterations=res.iterations,
+        x=res.x,
+        beta=res.beta,
+        weight=float(start.w_vec @ p_opt),
+        optimum=optimum,
+        history=res.history,
+        evaluations=res.evaluations,
+        subproblem_seconds=res.solve_seconds,
     )
 
 
 def _frequency_violation(model: StructuralModel, spec: OptimizationSpec, p: np.ndarray) -> str:
     """'' when the frequency constraints hold at p (relative 1e-6), else the reason."""
     mats = model.evaluate(p)
-    f, _ = elastic_frequencies(mats["M"], mats["Kc"], 2 if model.free else 0, 2, False)
+    f, _ = elastic_frequencies(mats["M"], mats["Kc"], model.rigid, 2, False)
     tol = 1e-6
     if spec.min_first_hz is not None and f[0] < spec.min_first_hz * (1 - tol):
         return f"first elastic frequency {f[0]:.6g} Hz below {spec.min_first_hz:.6g} Hz"
@@ -550,7 +602,6 @@ def _active(
     spec: OptimizationSpec,
     x: np.ndarray,
     g: np.ndarray,
-    budget: float | None,
     weight0: float,
     tol: float = 1e-6,
 ) -> list[str]:
@@ -561,6 +612,7 @@ def _active(
     for i in np.nonzero(g[:k] > bound - tol)[0]:
         lvl, rank = divmod(int(i), spec.modes)
         out.append(f"damping[s={spec.level_fractions[lvl]:.3g}, root {rank + 1}]")
+    budget = spec.budget_limit
     if budget is not None and g[k] > budget / weight0 - tol:
         out.append("weight budget")
     for name, xi, lo, hi, sc in zip(

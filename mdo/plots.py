@@ -7,20 +7,17 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
-
-from mdo.aircraft import lambda_a_per_q  # noqa: E402
-from mdo.basis import trial_space  # noqa: E402
-from mdo.design import DesignSpace  # noqa: E402
-from mdo.files import write_atomic  # noqa: E402
-from mdo.flutter import FlutterResult  # noqa: E402
-from mdo.model import StructuralModel  # noqa: E402
-from mdo.modes import Modes  # noqa: E402
+from mdo.aircraft import lambda_a_per_q
+from mdo.basis import trial_space
+from mdo.design import DesignSpace
+from mdo.files import write_atomic
+from mdo.flutter import FlutterResult
+from mdo.model import StructuralModel
+from mdo.modes import Modes
 
 
 def mode_shape_grid(
@@ -54,9 +51,8 @@ def plot_modes(
     idx = list(range(modes.rigid, min(modes.rigid + count, len(modes.omega))))
     cols = 3
     rows = (len(idx) + cols - 1) // cols
-    fig, axes = plt.subplots(
-        rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False, layout="constrained"
-    )
+    fig = Figure(figsize=(4.2 * cols, 4.0 * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False)
     ox, oy = pf.outline()
     for ax, i in zip(axes.ravel(), idx, strict=False):
         x, y, w = mode_shape_grid(model, modes.shapes[:, i], x_ref)
@@ -96,7 +92,8 @@ def plot_convergence(
         Basis name -> array (len(terms), modes) of nondimensional frequencies;
         NaN where the basis failed (singular mass matrix).
     """
-    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    fig = Figure(figsize=(7.5, 5.5))
+    ax = fig.subplots()
     styles = {"qcf": "-o", "legendre": "--s"}
     for basis, values in Omega.items():
         for j in range(values.shape[1]):
@@ -142,7 +139,8 @@ def plot_flutter(
     lam_a = sw.q * res.lambda_a_per_q
     branches = _plotted_branches(res, count)
     files = []
-    fig, (ax_g, ax_f) = plt.subplots(2, 1, figsize=(8.5, 8.0), sharex=True, layout="constrained")
+    fig = Figure(figsize=(8.5, 8.0), layout="constrained")
+    ax_g, ax_f = fig.subplots(2, 1, sharex=True)
     for n, b in enumerate(branches):
         lam = sw.lam[:, b]
         mag = np.where(np.abs(lam) > 0, np.abs(lam), np.nan)
@@ -182,7 +180,8 @@ def plot_flutter(
     files.append(folder / "vg_vf.png")
     _save(fig, files[-1], dpi=110)
 
-    fig, ax = plt.subplots(figsize=(7.5, 6.0), layout="constrained")
+    fig = Figure(figsize=(7.5, 6.0), layout="constrained")
+    ax = fig.subplots()
     for n, b in enumerate(branches):
         lam = sw.lam[:, b]
         ax.plot(lam.real, np.abs(lam.imag), "-", color=f"C{n % 10}", lw=1, label=sw.labels[b])
@@ -204,7 +203,8 @@ def plot_flutter(
         pf = model.aircraft.planform
         x, y, w = mode_shape_grid(model, res.mode, x_ref)
         ox, oy = pf.outline()
-        fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.6), layout="constrained")
+        fig = Figure(figsize=(10.5, 4.6), layout="constrained")
+        axes = fig.subplots(1, 2)
         for ax, part, name in (
             (axes[0], w.real, "in phase"),
             (axes[1], w.imag, "90 deg out of phase"),
@@ -235,7 +235,8 @@ def plot_sweep(name: str, key: str, rows: list[dict], path: Path) -> Path:
     la = np.array(
         [np.nan if r.get("lambda_a") is None else r["lambda_a"] for r in rows], dtype=float
     )
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 7.0), sharex=True, layout="constrained")
+    fig = Figure(figsize=(7.5, 7.0), layout="constrained")
+    a1, a2 = fig.subplots(2, 1, sharex=True)
     a1.plot(v, om, "-o", ms=4)
     a1.set_ylabel(r"first elastic $\Omega$ (Eq. 43)")
     a1.set_title(f"{name}: sweep of {key}")
@@ -270,9 +271,8 @@ def plot_thickness_maps(
     xi, eta = (a.ravel() for a in np.meshgrid(u, u))
     x, y = pf.to_physical(xi, eta)
     ox, oy = pf.outline()
-    fig, axes = plt.subplots(
-        len(layers), 2, figsize=(10.0, 4.2 * len(layers)), squeeze=False, layout="constrained"
-    )
+    fig = Figure(figsize=(10.0, 4.2 * len(layers)), layout="constrained")
+    axes = fig.subplots(len(layers), 2, squeeze=False)
     for row, j in zip(axes, layers, strict=True):
         layer = model.aircraft.layers[j - 1]
         sl = model.layout.thickness[j - 1]
@@ -301,7 +301,8 @@ def plot_thickness_maps(
 
 def plot_history(history: dict[str, list[float]], path: Path, title: str) -> Path:
     """Ipopt's objective and primal/dual infeasibility per iteration."""
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True, layout="constrained")
+    fig = Figure(figsize=(7.0, 6.0), layout="constrained")
+    a1, a2 = fig.subplots(2, 1, sharex=True)
     it = np.arange(len(history.get("obj", [])))
     a1.plot(it, history.get("obj", []), "-o", ms=3)
     a1.set_ylabel("objective (scaled)")
@@ -347,7 +348,8 @@ def plot_tradeoff(
     """
     u = model.aircraft.units
     per_q = lambda_a_per_q(model.aircraft)
-    fig, ax = plt.subplots(figsize=(7.5, 5.0), layout="constrained")
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    ax = fig.subplots()
     conv = sorted(
         (p for p in points if p["status"] == "converged" and p.get("q_flutter") is not None),
         key=lambda p: p["weight"],
@@ -473,16 +475,14 @@ def plot_designs(
     ]
     angles = [k for k, un in enumerate(space.units) if un == "rad"]
     aspect = (ox.max() - ox.min()) / (oy.max() - oy.min())
-    fig, axes = plt.subplots(
-        len(layers),
-        len(cols),
+    fig = Figure(
         figsize=(
             2.3 * len(cols) + 0.8,
             (2.3 * aspect + 0.35 * (2 + len(angles))) * len(layers) + 0.3,
         ),
-        squeeze=False,
         layout="constrained",
     )
+    axes = fig.subplots(len(layers), len(cols), squeeze=False)
     for row, j in zip(axes, layers, strict=True):
         E = model.aircraft.layers[j - 1].field.basis(xi, eta)
         sl = model.layout.thickness[j - 1]
@@ -512,9 +512,9 @@ def plot_designs(
     return path
 
 
-def _save(fig: Any, path: Path, dpi: int = 100) -> None:
-    """Save a figure atomically (``mdo.files.write_atomic``) and close it."""
-    try:
-        write_atomic(path, lambda f: fig.savefig(f, format=path.suffix[1:], dpi=dpi))
-    finally:
-        plt.close(fig)
+def _save(fig: Figure, path: Path, dpi: int = 100) -> None:
+    """Save a figure atomically (``mdo.files.write_atomic``).
+
+    The figure is not registered with pyplot, so it needs no closing.
+    """
+    write_atomic(path, lambda f: fig.savefig(f, format=path.suffix[1:], dpi=dpi))

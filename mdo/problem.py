@@ -74,7 +74,7 @@ Positive = Annotated[
 NonNegative = Annotated[
     float, Field(ge=0.0, le=MAGNITUDE, allow_inf_nan=False), AfterValidator(_not_tiny)
 ]
-Sweep = Annotated[float, Field(gt=-80.0, lt=80.0, allow_inf_nan=False)]
+SweepAngle = Annotated[float, Field(gt=-80.0, lt=80.0, allow_inf_nan=False)]
 
 
 class _Strict(BaseModel):
@@ -96,11 +96,11 @@ class PlanformIn(_Strict):
     wing_area: Positive | None = None
     aspect_ratio: Positive | None = None
     taper_ratio: Positive | None = None
-    midchord_sweep_deg: Sweep | None = None
+    midchord_sweep_deg: SweepAngle | None = None
     root_chord: Positive | None = None
     tip_chord: Positive | None = None
     semi_span: Positive | None = None
-    le_sweep_deg: Sweep | None = None
+    le_sweep_deg: SweepAngle | None = None
 
     @model_validator(mode="after")
     def _one_form(self) -> PlanformIn:
@@ -224,7 +224,7 @@ class FlightIn(_Strict):
     thickness_term: bool = True
     q_max: Positive | None = None
     lambda_a_max: Positive | None = None
-    q_points: Annotated[int, Field(ge=3, le=5000)] = 81
+    q_points: Annotated[int, Field(ge=3, le=5000)] = 11
 
     @model_validator(mode="after")
     def _complete(self) -> FlightIn:

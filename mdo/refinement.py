@@ -37,20 +37,21 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from typing import TYPE_CHECKING, Generic, TypeVar
 
 import numpy as np
-import scipy.optimize
 
 from mdo import levels
 from mdo.aerodynamics import Flight
 from mdo.aircraft import Aircraft, RitzOptions
-from mdo.flutter import FlutterResult, analyse_flutter
 from mdo.model import StructuralModel, build_structural_model
 from mdo.modes import AnalysisError, Modes, free_vibration
 
-#: Range of the fitted convergence exponent a (in the number of w functions).
-A_MIN, A_MAX = 0.5, 4.0
+if TYPE_CHECKING:  # the flutter search (and SciPy's optimizers) load only for flutter
+    from mdo.flutter import FlutterResult
+
+#: Lowest fitted convergence exponent a (in the number of w functions).
+A_MIN = 0.5
 
 #: Highest exponent the estimate credits (also used when only two levels are known).
 A_DEFAULT = 0.75
@@ -157,7 +158,11 @@ def error_bound(history: list[np.ndarray], sizes: list[int], index: int) -> np.n
 
 
 def _exponent(d_coarse: np.ndarray, d_fine: np.ndarray, n0: int, n1: int, n2: int) -> np.ndarray:
-    """Fitted a of C N^-a from two consecutive changes (elementwise)."""
+    """Fitted a of C N^-a from two consecutive changes (elementwise), at most A_DEFAULT.
+
+    A faster fitted rate is not credited, so the root is only sought below A_DEFAULT
+    (and SciPy's root finder is loaded only then).
+    """
 
     def ratio(a: float) -> float:
         return (n1**-a - n2**-a) / (n0**-a - n1**-a)
@@ -165,15 +170,17 @@ def _exponent(d_coarse: np.ndarray, d_fine: np.ndarray, n0: int, n1: int, n2: in
     out = np.empty(len(d_fine))
     for i, (dc, df) in enumerate(zip(d_coarse, d_fine, strict=True)):
         if not (np.isfinite(dc) and np.isfinite(df)) or dc <= 0.0:
-            out[i] = A_MIN if df > 0.0 else A_MAX
+            out[i] = A_MIN if df > 0.0 else A_DEFAULT
             continue
         r = df / dc
         if r >= ratio(A_MIN):
             out[i] = A_MIN
-        elif r <= ratio(A_MAX):
-            out[i] = A_MAX
+        elif r <= ratio(A_DEFAULT):
+            out[i] = A_DEFAULT
         else:
-            out[i] = scipy.optimize.brentq(lambda a, r=r: ratio(a) - r, A_MIN, A_MAX)
+            import scipy.optimize
+
+            out[i] = scipy.optimize.brentq(lambda a, r=r: ratio(a) - r, A_MIN, A_DEFAULT)
     return out
 
 
@@ -309,4 +316,6 @@ def refined_flutter(
     aircraft: Aircraft, flight: Flight, q_max: float | None = None
 ) -> Refined[FlutterResult]:
     """Flutter search with the error of the flutter (or divergence) q estimated."""
+    from mdo.flutter import analyse_flutter
+
     return refine(aircraft, flight, lambda m: analyse_flutter(m, q_max=q_max), flutter_q)

@@ -86,7 +86,7 @@ def run_problem(path: Path, overrides: dict[str, Any] | None = None) -> dict[str
     """Optimize one problem file and return its regression record (no files written)."""
     job = prepare(path, {"design.ipopt.print_level": 0, **(overrides or {})})
     model, res = optimize_converged(job.model, job.space, job.spec, job.model.aircraft.units.g)
-    opt = res.optimum
+    flutter = res.optimum.to_dict() if res.optimum else {}
     finer = res.finer.to_dict() if res.finer else {}
     return {
         "problem": str(path),
@@ -96,10 +96,10 @@ def run_problem(path: Path, overrides: dict[str, Any] | None = None) -> dict[str
         "q_flutter_finer": finer.get("q_flutter_finer"),
         "discretisation_error": finer.get("relative_change"),
         "status": res.status,
-        "solver_status": res.ipopt_status,
-        "q_flutter": None if opt is None else opt.q_flutter,
-        "lambda_a": None if opt is None else opt.lambda_a,
-        "mechanism": None if opt is None else opt.mechanism,
+        "solver_status": res.solver_status,
+        "q_flutter": flutter.get("q_flutter"),
+        "lambda_a": flutter.get("lambda_a"),
+        "mechanism": flutter.get("mechanism"),
         "weight": res.weight,
         "frequencies_hz": _frequencies(model, job.space.p(res.x)),
         "design": {n: float(v) for n, v in zip(job.space.names, res.x, strict=True)},

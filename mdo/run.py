@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from mdo.aircraft import lambda_a_per_q
-from mdo.convex import minimum_weight
+from mdo.convex import BudgetError, check_budget
 from mdo.design import (
     DesignSpace,
     VariableGroup,
@@ -44,6 +44,11 @@ class Job:
     space: DesignSpace
     spec: OptimizationSpec
     groups: list[VariableGroup]
+
+    @property
+    def thickness_layers(self) -> list[int]:
+        """Indices of the layers whose thickness is designed, ascending."""
+        return sorted({j for g in self.groups if g.kind == "thickness" for j in g.layers})
 
 
 def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
@@ -85,16 +90,11 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
     q_req = design.q_required
     if design.objective == "min-weight" and q_req is None:
         q_req = design.lambda_a_required / lambda_a_per_q(aircraft)
-    w_min = minimum_weight(space, w_vec)
-    if budget is not None and w_min > budget:
+    try:
+        check_budget(space, w_vec, budget, aircraft.units.force)
+    except BudgetError as exc:
         field = "design.weight_budget" if design.weight_budget else "design.weight_budget_ratio"
-        raise ProblemError(
-            path,
-            field,
-            f"budget {budget:.6g} {aircraft.units.force} is below "
-            f"the minimum achievable laminate weight {w_min:.6g} "
-            f"{aircraft.units.force} (every designed thickness at its gauge)",
-        )
+        raise ProblemError(path, field, str(exc)) from None
     _check_ipopt_options(path, design.ipopt)
     d = design.damping
     fr = design.frequency
@@ -140,17 +140,6 @@ def summary(job: Job, res: OptimizationResult) -> dict[str, Any]:
     per_q = lambda_a_per_q(ac)
     u = ac.units
 
-    def flutter(fr: Any) -> dict[str, Any] | None:
-        if fr is None:
-            return None
-        return {
-            "q_flutter": fr.q_flutter,
-            "lambda_a": fr.lambda_a,
-            "frequency_hz": fr.frequency_hz,
-            "mechanism": fr.mechanism,
-            "crossings_below_1.5_beta": len(fr.crossings),
-        }
-
     return {
         "name": ac.name,
         "status": res.status,
@@ -159,14 +148,14 @@ def summary(job: Job, res: OptimizationResult) -> dict[str, Any]:
         "start_projected": bool(res.projection and res.projection.moved),
         "start_projection_distance": res.projection.distance if res.projection else 0.0,
         "subproblem_seconds": res.subproblem_seconds,
-        "ipopt_status": res.ipopt_status,
-        "ipopt_iterations": res.iterations,
+        "solver_status": res.solver_status,
+        "solver_iterations": res.iterations,
         "objective": job.spec.objective,
         "objective_value": res.beta if job.spec.objective == "max-flutter" else res.weight,
         "units": u.describe(),
         "nlp_flutter_bound": {"q": res.beta, "lambda_a": res.beta * per_q},
-        "flutter_before": flutter(res.baseline),
-        "flutter_after": flutter(res.optimum),
+        "flutter_before": res.baseline.to_dict() if res.baseline else None,
+        "flutter_after": res.optimum.to_dict() if res.optimum else None,
         "weight_before": res.weight0,
         "weight_after": res.weight,
         "weight_budget": job.spec.weight_budget,
@@ -215,7 +204,7 @@ def report(s: dict[str, Any]) -> str:
     lines = [
         f"{s['name']}: {s['objective']} -> {s['status'].upper()}"
         + (f" ({s['reason']})" if s["reason"] else ""),
-        f"  {s['solver']}: {s['ipopt_status']} after {s['ipopt_iterations']} iterations, "
+        f"  {s['solver']}: {s['solver_status']} after {s['solver_iterations']} iterations, "
         f"{s['model_evaluations']} eigen-analyses, {s['seconds']:.1f} s",
         f"  flutter q: {before['q_flutter']:.6g} -> {after.get('q_flutter') or float('nan'):.6g}"
         f" {u['pressure']} (lambda_a {before['lambda_a']:.5g} -> "
@@ -263,7 +252,7 @@ def write_results(job: Job, res: OptimizationResult, out_dir: Path) -> dict[str,
         if res.optimum is not None:
             x_opt_ref = job.model.evaluate(job.space.p(res.x))["x_ref"]
             plot_flutter(job.model, res.optimum, x_opt_ref, tmp / "optimum", f"{name} optimum")
-        layers = sorted({j for g in job.groups if g.kind == "thickness" for j in g.layers})
+        layers = job.thickness_layers
         if layers:
             plot_thickness_maps(
                 job.model,

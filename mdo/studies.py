@@ -10,12 +10,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from mdo.model import build_structural_model
 from mdo.modes import AnalysisError, free_vibration
 from mdo.problem import load_problem
 from mdo.refinement import refined_flutter, refined_modes
+from mdo.threads import single_blas_thread
 from mdo.units import UnitSystem
 
 
@@ -94,7 +94,7 @@ def sweep_point(
     A module-level function of plain arguments, so a Dask worker can run it
     (it rebuilds the model from the problem file).
     """
-    with threadpool_limits(limits=1, user_api="blas"):
+    with single_blas_thread():
         problem = load_problem(path, {**(overrides or {}), key: value})
         row: dict[str, float | str | None] = {"value": value}
         try:

@@ -43,17 +43,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from mdo import __version__, plots
-from mdo.convex import minimum_weight
+from mdo.convex import BudgetError, check_budget
 from mdo.design import laminate_weight_vector
 from mdo.files import write_atomic
 from mdo.modes import AnalysisError
 from mdo.optimize import OptimizationResult, OptimizationSpec, optimize_converged
 from mdo.problem import ProblemError
 from mdo.run import Job, prepare
+from mdo.threads import single_blas_thread
 
 #: Folder (inside the results folder) of the one-file-per-point records.
 POINTS_DIR = "tradeoff_points"
@@ -174,13 +174,11 @@ def check_values(job: Job, path: str | Path, flag: str, values: Sequence[float])
     """Reject budgets below the least weight the gauges allow, and non-positive values."""
     u = job.model.aircraft.units
     if flag == "--budgets":
-        w_min = minimum_weight(job.space, laminate_weight_vector(job.model, u.g))
-        low = min(values)
-        if low < w_min:
-            raise StudyError(
-                f"{path}: {flag}: budget {low:.6g} {u.force} is below the minimum achievable "
-                f"laminate weight {w_min:.6g} {u.force} (every designed thickness at its gauge)"
-            )
+        w_vec = laminate_weight_vector(job.model, u.g)
+        try:
+            check_budget(job.space, w_vec, min(values), u.force)
+        except BudgetError as exc:
+            raise StudyError(f"{path}: {flag}: {exc}") from None
     elif min(values) <= 0.0:
         raise StudyError(
             f"{path}: {flag}: every required flutter q must be positive "
@@ -323,7 +321,7 @@ def solve_point(
         "objective": study.objective,
         study.value_name: value,
     }
-    with _LOCK, threadpool_limits(limits=1, user_api="blas"):
+    with _LOCK, single_blas_thread():
         job = study_job(study)
         spec = point_spec(job.spec, study.objective, value)
         t0 = time.perf_counter()
@@ -363,15 +361,13 @@ def _num(v: Any) -> float | None:
     return None if v is None or not math.isfinite(float(v)) else float(v)
 
 
+#: The keys of a flutter result (``FlutterResult.to_dict``) a trade-off point keeps.
+FLUTTER_KEYS = ("q_flutter", "lambda_a", "frequency_hz", "mechanism")
+
+
 def _flutter(fr: Any) -> dict[str, Any]:
-    if fr is None:
-        return {"q_flutter": None, "lambda_a": None, "frequency_hz": None, "mechanism": None}
-    return {
-        "q_flutter": _num(fr.q_flutter),
-        "lambda_a": _num(fr.lambda_a),
-        "frequency_hz": _num(fr.frequency_hz),
-        "mechanism": fr.mechanism,
-    }
+    record = {} if fr is None else fr.to_dict()
+    return {k: record.get(k) for k in FLUTTER_KEYS}
 
 
 def _outcome(res: OptimizationResult) -> dict[str, Any]:
@@ -383,7 +379,7 @@ def _outcome(res: OptimizationResult) -> dict[str, Any]:
         "weight": _num(res.weight),
         "x": [float(v) for v in res.x],
         "solver": res.solver,
-        "solver_status": res.ipopt_status,
+        "solver_status": res.solver_status,
         "iterations": int(res.iterations),
         "start_projected": bool(res.projection and res.projection.moved),
         "active": list(res.active),
@@ -529,16 +525,57 @@ def run_tradeoff(
         finished point on stderr.
     """
     t0 = time.perf_counter()
+    points_dir = _points_dir(out_dir, force)
     n = len(study.values)
+    stored = {i: r for i in range(n) if (r := read_point(point_path(points_dir, i))) is not None}
+    done, todo = plan_resume(study, stored)
+    executor = "serial" if client is None else f"dask ({cluster_workers(client)} workers)"
+    log = _Progress(study, points_dir, stored, done, executor, progress)
+    try:
+        if client is None:
+            for prev, rest in todo:
+                for i in rest:
+                    prev = solve_point(study, i, prev, stored.get(i))
+                    log.finish(prev)
+        else:
+            _run_dask(client, study, todo, stored, log.finish)
+    finally:
+        log.bar.close()
+    for stale in points_dir.glob("point_*.json"):  # from an earlier, longer study
+        if stale.stem.removeprefix("point_").isdigit() and int(stale.stem[6:]) >= n:
+            stale.unlink(missing_ok=True)
+    points = [done[i] for i in range(n)]
+    return TradeoffResult(
+        study, points, log.computed, log.reused, time.perf_counter() - t0, executor
+    )
+
+
+def _points_dir(out_dir: Path, force: bool) -> Path:
+    """The point-file folder, emptied with ``force``, without a killed write's leftovers."""
     points_dir = out_dir / POINTS_DIR
     if force and points_dir.exists():
         shutil.rmtree(points_dir)
     points_dir.mkdir(parents=True, exist_ok=True)
     for tmp in points_dir.glob(".point_*.tmp"):  # left by a kill between write and rename
         tmp.unlink(missing_ok=True)
-    stored = {i: r for i in range(n) if (r := read_point(point_path(points_dir, i))) is not None}
+    return points_dir
+
+
+Plan = list[tuple[dict[str, Any] | None, list[int]]]
+
+
+def plan_resume(
+    study: Study, stored: dict[int, dict[str, Any]]
+) -> tuple[dict[int, dict[str, Any]], Plan]:
+    """Points to reuse and chains to compute.
+
+    A stored point is reused while its chain's points before it were too and its
+    inputs (value, warm start) are those this study would give it. Returns the
+    reused records by index and, per chain with work left, (the record it
+    starts from, the indices to compute in order).
+    """
     done: dict[int, dict[str, Any]] = {}
-    todo: list[tuple[dict[str, Any] | None, list[int]]] = []
+    todo: Plan = []
     for chain in study.chain_indices():
         prev, k = None, 0
         while k < len(chain):
@@ -550,56 +587,57 @@ def run_tradeoff(
             k += 1
         if k < len(chain):
             todo.append((prev, chain[k:]))
-    reused = len(done)
-    computed = 0
-    executor = "serial" if client is None else f"dask ({cluster_workers(client)} workers)"
-    bar = tqdm(
-        total=n,
-        initial=reused,
-        desc=f"trade-off ({executor}, {study.chains} chain{'s' * (study.chains > 1)})",
-        unit="point",
-        file=sys.stderr,
-        disable=None if progress else True,
-    )
+    return done, todo
 
-    def finish(rec: dict[str, Any]) -> None:
-        nonlocal computed, reused
+
+class _Progress:
+    """Writes each finished point to its file and reports it (tqdm bar, status lines)."""
+
+    def __init__(
+        self,
+        study: Study,
+        points_dir: Path,
+        stored: dict[int, dict[str, Any]],
+        done: dict[int, dict[str, Any]],
+        executor: str,
+        progress: bool,
+    ) -> None:
+        self.study, self.points_dir, self.stored, self.done = study, points_dir, stored, done
+        self.progress = progress
+        self.computed, self.reused = 0, len(done)
+        chains = f"{study.chains} chain{'s' * (study.chains > 1)}"
+        self.bar = tqdm(
+            total=len(study.values),
+            initial=self.reused,
+            desc=f"trade-off ({executor}, {chains})",
+            unit="point",
+            file=sys.stderr,
+            disable=None if progress else True,
+        )
+
+    def finish(self, rec: dict[str, Any]) -> None:
+        """Store (unless unchanged) and report one finished point."""
         i = rec["index"]
-        if rec != stored.get(i):
-            write_json_atomic(point_path(points_dir, i), rec)
-            computed += 1
+        if rec != self.stored.get(i):
+            write_json_atomic(point_path(self.points_dir, i), rec)
+            self.computed += 1
         else:
-            reused += 1
-        done[i] = rec
-        failed = sum(r["status"] != "converged" for r in done.values())
-        bar.set_postfix_str(f"{failed} failed", refresh=False)
-        bar.update(1)
-        if progress:
+            self.reused += 1
+        self.done[i] = rec
+        failed = sum(r["status"] != "converged" for r in self.done.values())
+        self.bar.set_postfix_str(f"{failed} failed", refresh=False)
+        self.bar.update(1)
+        if self.progress:
             why = f" ({rec['reason'][:100]})" if rec["reason"] else ""
-            bar.write(f"  {len(done)}/{n} {_short(study, rec)}: {rec['status']}{why}", sys.stderr)
-
-    try:
-        if client is None:
-            for prev, rest in todo:
-                for i in rest:
-                    prev = solve_point(study, i, prev, stored.get(i))
-                    finish(prev)
-        else:
-            _run_dask(client, study, todo, stored, finish)
-    finally:
-        bar.close()
-    for stale in points_dir.glob("point_*.json"):  # from an earlier, longer study
-        if stale.stem.removeprefix("point_").isdigit() and int(stale.stem[6:]) >= n:
-            stale.unlink(missing_ok=True)
-    return TradeoffResult(
-        study, [done[i] for i in range(n)], computed, reused, time.perf_counter() - t0, executor
-    )
+            n = len(self.study.values)
+            line = f"  {len(self.done)}/{n} {_short(self.study, rec)}: {rec['status']}{why}"
+            self.bar.write(line, sys.stderr)
 
 
 def _run_dask(
     client: Any,
     study: Study,
-    todo: list[tuple[dict[str, Any] | None, list[int]]],
+    todo: Plan,
     stored: dict[int, dict[str, Any]],
     finish: Callable[[dict[str, Any]], None],
 ) -> None:
@@ -730,7 +768,7 @@ def plot_tradeoff(study: Study, job: Job, points: Sequence[dict[str, Any]], path
 
 def plot_designs(job: Job, points: Sequence[dict[str, Any]], path: Path) -> Path | None:
     """Thickness maps of the selected designs (``mdo.plots.plot_designs``)."""
-    layers = sorted({j for g in job.groups if g.kind == "thickness" for j in g.layers})
+    layers = job.thickness_layers
     return plots.plot_designs(
         job.model, job.space, layers, selected_designs(points), baseline_of(points), path
     )

@@ -8,7 +8,7 @@ import math
 import pytest
 from conftest import PROBLEMS
 
-from mdo.cli import main, parse_range, parse_terms
+from mdo.cli import main, parse_setting_range, parse_terms
 
 
 def test_flutter_json_has_the_documented_keys(capsys, tmp_path) -> None:
@@ -68,12 +68,12 @@ def test_sweep_of_an_unknown_key_is_a_clear_error(capsys) -> None:
 def test_range_and_terms_parsing() -> None:
     assert parse_terms("4,6,...,12") == [4, 6, 8, 10, 12]
     assert parse_terms("10,20") == [10, 20]
-    assert parse_range("ritz.terms=10:20:6") == ("ritz.terms", [10, 12, 14, 16, 18, 20])
-    key, vals = parse_range("layers[5].angle_deg=-20:20:5")
+    assert parse_setting_range("ritz.terms=10:20:6") == ("ritz.terms", [10, 12, 14, 16, 18, 20])
+    key, vals = parse_setting_range("layers[5].angle_deg=-20:20:5")
     assert key == "layers[5].angle_deg" and vals == [-20.0, -10.0, 0.0, 10.0, 20.0]
     for bad in ("x=1:2", "x=a:2:3", "=1:2:3", "x=1:2:0"):
         with pytest.raises(ValueError):
-            parse_range(bad)
+            parse_setting_range(bad)
 
 
 def test_convergence_command(capsys, tmp_path) -> None:

@@ -119,7 +119,8 @@ def test_scp_and_ipopt_reach_the_same_optimum(job) -> None:
     scp_spec = type(job.spec)(**{**job.spec.__dict__, "solver": "scp"})
     scp = optimize(job.model, job.space, scp_spec, g)
     assert ipopt.status == scp.status == "converged", (ipopt.reason, scp.reason)
-    assert scp.optimum.q_flutter == pytest.approx(ipopt.optimum.q_flutter, rel=5e-3)
+    # measured 9.7e-9 (9.38138281 against 9.38138290 at this level)
+    assert scp.optimum.q_flutter == pytest.approx(ipopt.optimum.q_flutter, rel=1e-7)
     assert scp.weight <= job.spec.weight_budget * (1 + 1e-7)
 
 

@@ -53,14 +53,15 @@ def test_damping_jacobian_matches_central_differences(job) -> None:
         d[2 * m * m : 4 * m * m] = 0.0
         # the eigenvalues of the ~200-state matrix carry round-off of ~1e-13 |lambda|,
         # amplified near the coalescence at 0.9 q_flutter by the eigenvector condition:
-        # measured, J d and the central difference agree to 2e-6 ... 4e-6 of its largest
-        # entry for every h from 1e-5 to 1e-6 (a floor that moves with the matrices'
-        # last bits), against 5e-3 for a derivative off by 0.5 %
+        # measured, J d and the central difference agree to 3e-7 ... 2e-5 of its largest
+        # entry, the same for every h from 1e-5 to 1e-6 (a floor that moves with the
+        # matrices' last bits: it changed from 4e-6 to 1.8e-5 with a 1e-12 change of
+        # q_flutter; 0.5 ... 0.9 q_flutter alike), against 5e-3 for a derivative off by 0.5 %
         h = 1e-5
         gp, _ = damping_values(spec, v + h * d, m, False)
         gm, _ = damping_values(spec, v - h * d, m, False)
         fd = (gp - gm) / (2 * h)
-        assert np.max(np.abs(J @ d - fd)) < 1e-5 * np.max(np.abs(fd))
+        assert np.max(np.abs(J @ d - fd)) < 1e-4 * np.max(np.abs(fd))
 
 
 def test_damping_constraint_gradient_through_the_graph(job) -> None:
@@ -130,9 +131,10 @@ def solved(job):
 def test_or1_optimum_is_converged_verified_and_better(job, solved) -> None:
     res = solved
     assert res.status == "converged", res.reason
-    assert res.ipopt_status == "Solve_Succeeded"
+    assert res.solver_status == "Solve_Succeeded"
     assert res.optimum.q_flutter == pytest.approx(res.beta, rel=1e-4)
-    assert res.optimum.q_flutter > 1.05 * res.baseline.q_flutter
+    # measured gain at this level: 7.47519 -> 9.38138, x 1.2550025
+    assert res.optimum.q_flutter / res.baseline.q_flutter == pytest.approx(1.255003, rel=1e-6)
     assert res.weight <= job.spec.weight_budget * (1 + 1e-10)
     assert np.all(res.x >= job.space.lower - 1e-12) and np.all(res.x <= job.space.upper + 1e-12)
     assert res.history["inf_du"][-1] < 1e-6
@@ -153,7 +155,9 @@ def test_multistart_reaches_the_same_optimum(job, solved) -> None:
         x *= (job.spec.weight_budget - fixed) / (w @ (space.P @ x))
         res = optimize(model, space, job.spec, model.aircraft.units.g, x_start=x)
         assert res.status == "converged", res.reason
-        assert res.beta == pytest.approx(solved.beta, rel=5e-3)
+        # measured: all five within 2.9e-12 of the nominal start's optimum (a vertex:
+        # 15 bounds and the budget active)
+        assert res.beta == pytest.approx(solved.beta, rel=3e-11)
 
 
 def test_failed_optimization_is_reported_as_failed(job) -> None:

@@ -1,0 +1,53 @@
+"""The scripts of docs/examples run as shown (the README links them)."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
+
+#: What each script must print (regular expressions).
+EXPECTED = {
+    "modes.py": [r"elastic mode 1: +10\.27\d Hz", r"elastic mode 6: +83\.8\d\d Hz"],
+    "flutter.py": [r"q_flutter = 105\.3\d lbf/in\^2", r"bending-torsion"],
+    "optimize.py": [r"status: converged", r"weight 896\.\d+ lbf, verified q_flutter 8 "],
+    "tradeoff.py": [r"budget 900 lbf: converged", r"budget 1000 lbf: converged"],
+}
+
+
+def test_every_example_is_checked() -> None:
+    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(EXPECTED)
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_example_runs(name: str, tmp_path: Path) -> None:
+    out = subprocess.run(
+        [sys.executable, str(EXAMPLES / name)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr
+    for pattern in EXPECTED[name]:
+        assert re.search(pattern, out.stdout), (pattern, out.stdout)
+
+
+def test_readme_python_example_runs() -> None:
+    """The README's 'From Python' block, run from the repository root as shown."""
+    readme = (EXAMPLES.parents[1] / "README.md").read_text(encoding="utf-8")
+    block = readme.split("## From Python", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    out = subprocess.run(
+        [sys.executable, "-c", block],
+        capture_output=True,
+        text=True,
+        cwd=EXAMPLES.parents[1],
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[1].startswith("105.3") and "bending-torsion" in lines[1]
+    assert lines[2].startswith("converged 896.9")
