@@ -14,6 +14,7 @@ as such.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -44,6 +45,9 @@ VERIFY_RTOL = 1e-4
 #: Upper bound of beta / (baseline flutter q) in the NLP.
 BETA_CAP = 200.0
 
+#: Start and lower bound of the NLP's beta / q_ref (max-flutter).
+BETA_START, BETA_LOW = 0.95, 0.05
+
 #: Ipopt statuses accepted as converged.
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -73,6 +77,9 @@ class OptimizationSpec:
     min_first_hz, min_separation_hz : float or None
         Optional frequency constraints: first elastic frequency >= min_first_hz,
         second minus first >= min_separation_hz [Hz] (Ipopt only).
+    exchanged : tuple of float
+        Levels (fractions of beta, below 1) added by the exchange rounds of
+        ``optimize`` where a verification found a crossing between the grid levels.
     """
 
     objective: str
@@ -85,11 +92,13 @@ class OptimizationSpec:
     solver: str = "ipopt"
     min_first_hz: float | None = None
     min_separation_hz: float | None = None
+    exchanged: tuple[float, ...] = ()
 
     @property
     def level_fractions(self) -> tuple[float, ...]:
-        """s_k = k / L."""
-        return tuple((k + 1) / self.levels for k in range(self.levels))
+        """s_k = k / L and the exchanged levels, ascending."""
+        grid = {(k + 1) / self.levels for k in range(self.levels)}
+        return tuple(sorted(grid | set(self.exchanged)))
 
     @property
     def budget_limit(self) -> float | None:
@@ -132,6 +141,8 @@ class OptimizationResult:
     level: str = ""
     finer: FinerCheck | None = None
     refinements: int = 0
+    exchanges: int = 0
+    exchanged: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -190,6 +201,9 @@ class _Start:
         (max-flutter, the NLP bound is beta = s q_ref) or q_required (min-weight).
     t0 : float
         ``time.perf_counter()`` when the optimization began.
+    x_init, beta_init : np.ndarray or None, float
+        Where the NLP starts: the design (default: the projected start) and
+        beta / q_ref (max-flutter); an exchange round starts from the last candidate.
     """
 
     baseline: FlutterResult
@@ -198,6 +212,8 @@ class _Start:
     projection: Projection
     q_ref: float
     t0: float
+    x_init: np.ndarray | None = None
+    beta_init: float = BETA_START
 
     def result(self, spec: OptimizationSpec, **fields: Any) -> OptimizationResult:
         """An ``OptimizationResult`` from this start; ``fields`` override the defaults
@@ -266,9 +282,53 @@ def optimize(
         met = _minimum_gauge(model, space, spec, start)
         if met is not None:
             return met
-    if spec.solver == "scp":
-        return _optimize_scp(model, space, spec, start)
-    return _optimize_ipopt(model, space, spec, start)
+    solve = _optimize_scp if spec.solver == "scp" else _optimize_ipopt
+    res = solve(model, space, spec, start)
+    for rounds in range(1, MAX_EXCHANGES + 1):
+        missed = missed_levels(res)
+        if not missed:
+            break
+        spec = dataclasses.replace(spec, exchanged=tuple(sorted({*spec.exchanged, *missed})))
+        q_first = min(_onsets(res.optimum), default=res.beta)
+        beta_init = min(BETA_START, 0.95 * q_first / start.q_ref)
+        warm = dataclasses.replace(start, x_init=res.x, beta_init=max(beta_init, BETA_LOW))
+        res = dataclasses.replace(solve(model, space, spec, warm), exchanges=rounds)
+        if rounds == MAX_EXCHANGES and missed_levels(res):
+            res.reason += f" (after {rounds} exchange rounds)"
+    res.exchanged = spec.exchanged
+    return res
+
+
+#: Exchange rounds (``optimize``) before a candidate that still misses a crossing fails.
+MAX_EXCHANGES = 4
+
+#: Relative half-width of the cluster of levels an exchange adds around a crossing.
+EXCHANGE_CLUSTER = 0.01
+
+
+def _onsets(fr: FlutterResult | None) -> list[float]:
+    return [] if fr is None else [c.q for c in fr.crossings if c.kind == "onset"]
+
+
+def missed_levels(res: OptimizationResult) -> tuple[float, ...]:
+    """Levels (fractions of beta) to add to the damping constraint of a candidate
+    whose verification found a crossing below its bound beta.
+
+    Every crossing below beta (onsets and restabilisations, so that a hump that
+    crosses zero and returns between two levels is sampled on both sides and at
+    its middle) gives its fraction s = q / beta and a cluster s (1 +- EXCHANGE_CLUSTER).
+    Empty when the candidate verified, failed for another reason, or has no
+    crossing below beta.
+    """
+    fr = res.optimum
+    if res.status == "converged" or fr is None or not res.reason.startswith("verification:"):
+        return ()
+    below = sorted(c.q / res.beta for c in fr.crossings if 0.0 < c.q < res.beta * (1 - VERIFY_RTOL))
+    if not below:
+        return ()
+    middles = [0.5 * (a + b) for a, b in zip(below, below[1:], strict=False)]
+    levels = {s * f for s in below for f in (1.0 - EXCHANGE_CLUSTER, 1.0, 1.0 + EXCHANGE_CLUSTER)}
+    return tuple(sorted(s for s in levels | set(middles) if 0.0 < s < 1.0))
 
 
 def _minimum_gauge(
@@ -336,15 +396,13 @@ def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, sta
         maximise,
     )
     weight = ca.dot(ca.DM(start.w_vec), p) / start.weight0
-    x0, lo, hi = (
-        start.projection.x / space.scale,
-        space.lower / space.scale,
-        space.upper / space.scale,
-    )
+    x_init = start.projection.x if start.x_init is None else start.x_init
+    x0, lo, hi = x_init / space.scale, space.lower / space.scale, space.upper / space.scale
     if maximise:
         beta = ca.MX.sym("beta")
         w, objective = ca.vertcat(z, beta), -beta
-        x0, lo, hi = np.append(x0, 0.95), np.append(lo, 0.05), np.append(hi, BETA_CAP)
+        x0 = np.append(x0, start.beta_init)
+        lo, hi = np.append(lo, BETA_LOW), np.append(hi, BETA_CAP)
     else:
         w, objective = z, weight
     damping = cb(w)
@@ -487,6 +545,7 @@ def optimize_converged(
         if k == MAX_REFINEMENTS:
             break
         model = fine_model
+        spec = dataclasses.replace(spec, exchanged=res.exchanged)
         res = optimize(model, space, spec, g, res.x)
     res.status = "failed"
     res.reason = (

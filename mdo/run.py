@@ -150,6 +150,8 @@ def summary(job: Job, res: OptimizationResult) -> dict[str, Any]:
         "subproblem_seconds": res.subproblem_seconds,
         "solver_status": res.solver_status,
         "solver_iterations": res.iterations,
+        "exchange_rounds": res.exchanges,
+        "exchanged_levels": list(res.exchanged),
         "objective": job.spec.objective,
         "objective_value": res.beta if job.spec.objective == "max-flutter" else res.weight,
         "units": u.describe(),
@@ -224,6 +226,12 @@ def report(s: dict[str, Any]) -> str:
         lines.append(
             f"  the start design violated the budget or the gauges and was projected "
             f"onto them (scaled distance {s['start_projection_distance']:.3g})"
+        )
+    if s["exchange_rounds"]:
+        levels = ", ".join(f"{v:.4g}" for v in s["exchanged_levels"])
+        lines.append(
+            f"  exchange: {s['exchange_rounds']} rounds added the damping levels s = {levels}"
+            " (crossings a verification found between the grid levels)"
         )
     lines.append("  active: " + (", ".join(s["active_constraints"]) or "none"))
     d = s["discretisation"]
