@@ -42,6 +42,9 @@ from mdo.sensitivities import (
 #: Relative agreement required between the NLP's beta and the verification sweep.
 VERIFY_RTOL = 1e-4
 
+#: A max-flutter bound beta within this of q_cap is at the cap.
+CAP_RTOL = 1e-6
+
 #: Upper bound of beta / (baseline flutter q) in the NLP.
 BETA_CAP = 200.0
 
@@ -80,6 +83,9 @@ class OptimizationSpec:
     exchanged : tuple of float
         Levels (fractions of beta, below 1) added by the exchange rounds of
         ``optimize`` where a verification found a crossing between the grid levels.
+    q_cap : float or None
+        Highest flutter q a max-flutter optimum is pushed to [force/length^2]:
+        at the cap the design only needs to be flutter-free up to it.
     """
 
     objective: str
@@ -93,6 +99,7 @@ class OptimizationSpec:
     min_first_hz: float | None = None
     min_separation_hz: float | None = None
     exchanged: tuple[float, ...] = ()
+    q_cap: float | None = None
 
     @property
     def level_fractions(self) -> tuple[float, ...]:
@@ -401,8 +408,9 @@ def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, sta
     if maximise:
         beta = ca.MX.sym("beta")
         w, objective = ca.vertcat(z, beta), -beta
-        x0 = np.append(x0, start.beta_init)
-        lo, hi = np.append(lo, BETA_LOW), np.append(hi, BETA_CAP)
+        cap = BETA_CAP if spec.q_cap is None else min(BETA_CAP, spec.q_cap / start.q_ref)
+        x0 = np.append(x0, min(start.beta_init, cap))
+        lo, hi = np.append(lo, min(BETA_LOW, cap)), np.append(hi, cap)
     else:
         w, objective = z, weight
     damping = cb(w)
@@ -621,7 +629,7 @@ def verify(
 
     Converged needs the solver's success and a first onset that agrees with the
     bound beta to VERIFY_RTOL (max-flutter; so no crossing lies below it) or does
-    not lie below the required q (min-weight).
+    not lie below the required q (min-weight, and max-flutter with beta at q_cap).
     """
     optimum, reason = None, ""
     try:
@@ -633,6 +641,9 @@ def verify(
     if optimum is None:
         return "failed", reason, None
     q_f = optimum.q_flutter
+    capped = spec.q_cap is not None and beta >= spec.q_cap * (1.0 - CAP_RTOL)
+    if capped and (q_f is None or q_f >= beta * (1.0 - VERIFY_RTOL)):
+        return "converged", "", optimum  # flutter-free up to the cap: all that is asked
     if q_f is None:
         return "failed", "verification sweep found no flutter up to 1.5 beta", optimum
     if spec.objective == "max-flutter":

@@ -273,6 +273,7 @@ class DesignIn(_Strict):
     weight_budget_ratio: Positive | None = None
     q_required: Positive | None = None
     lambda_a_required: Positive | None = None
+    q_cap: Positive | None = None
     solver: Literal["ipopt", "scp"] = "ipopt"
     variables: Annotated[list[VariableIn], Field(min_length=1)]
     damping: DampingIn = DampingIn()
@@ -288,6 +289,8 @@ class DesignIn(_Strict):
                     "q_required / lambda_a_required belong to objective = 'min-weight'"
                 )
         else:
+            if self.q_cap is not None:
+                raise ValueError("q_cap belongs to objective = 'max-flutter'")
             _exactly_one(self, {"q": ("q_required",), "lambda": ("lambda_a_required",)})
             if self.weight_budget is not None or self.weight_budget_ratio is not None:
                 raise ValueError("a weight budget belongs to objective = 'max-flutter'")

@@ -98,6 +98,8 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
     _check_ipopt_options(path, design.ipopt)
     d = design.damping
     fr = design.frequency
+    if design.solver == "scp" and design.q_cap is not None:
+        raise ProblemError(path, "design.q_cap", "q_cap is supported with solver = 'ipopt' only")
     if design.solver == "scp" and (fr.min_first_hz or fr.min_separation_hz):
         raise ProblemError(
             path,
@@ -115,6 +117,7 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
         design.solver,
         fr.min_first_hz,
         fr.min_separation_hz,
+        q_cap=design.q_cap,
     )
     return Job(problem, model, space, spec, groups)
 
