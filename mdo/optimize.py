@@ -554,7 +554,9 @@ def optimize_converged(
             break
         model = fine_model
         spec = dataclasses.replace(spec, exchanged=res.exchanged)
+        start = res.x0, res.projection  # the user's start, not the warm start below
         res = optimize(model, space, spec, g, res.x)
+        res.x0, res.projection = start
     res.status = "failed"
     res.reason = (
         f"optimum not converged in the discretisation: its flutter q moves by"

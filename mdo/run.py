@@ -156,7 +156,13 @@ def summary(job: Job, res: OptimizationResult) -> dict[str, Any]:
         "exchange_rounds": res.exchanges,
         "exchanged_levels": list(res.exchanged),
         "objective": job.spec.objective,
-        "objective_value": res.beta if job.spec.objective == "max-flutter" else res.weight,
+        "objective_value": (
+            None
+            if res.status != "converged"
+            else res.beta
+            if job.spec.objective == "max-flutter"
+            else res.weight
+        ),
         "units": u.describe(),
         "nlp_flutter_bound": {"q": res.beta, "lambda_a": res.beta * per_q},
         "flutter_before": res.baseline.to_dict() if res.baseline else None,
@@ -260,9 +266,13 @@ def write_results(job: Job, res: OptimizationResult, out_dir: Path) -> dict[str,
         x_ref = job.model.evaluate()["x_ref"]
         name = job.model.aircraft.name
         plot_flutter(job.model, res.baseline, x_ref, tmp / "baseline", f"{name} baseline")
+        # a failed run's last design is a candidate, never written as an optimum
+        converged = res.status == "converged"
+        final = "optimum" if converged else "candidate"
+        title = name if converged else f"{name} (failed, not an optimum):"
         if res.optimum is not None:
             x_opt_ref = job.model.evaluate(job.space.p(res.x))["x_ref"]
-            plot_flutter(job.model, res.optimum, x_opt_ref, tmp / "optimum", f"{name} optimum")
+            plot_flutter(job.model, res.optimum, x_opt_ref, tmp / final, f"{title} {final}")
         layers = job.thickness_layers
         if layers:
             plot_thickness_maps(
@@ -271,7 +281,7 @@ def write_results(job: Job, res: OptimizationResult, out_dir: Path) -> dict[str,
                 job.space.p(res.x),
                 layers,
                 tmp / "thickness.png",
-                name,
+                title,
             )
         plot_history(res.history, tmp / "history.png", name)
         s["plots"] = sorted(str(out_dir / p.relative_to(tmp)) for p in tmp.rglob("*.png"))

@@ -156,8 +156,8 @@ def test_multistart_reaches_the_same_optimum(job, solved) -> None:
         res = optimize(model, space, job.spec, model.aircraft.units.g, x_start=x)
         assert res.status == "converged", res.reason
         # measured: all five within 2.9e-12 of the nominal start's optimum (a vertex:
-        # 15 bounds and the budget active)
-        assert res.beta == pytest.approx(solved.beta, rel=3e-11)
+        # 15 bounds and the budget active); 1e-8 leaves room for another machine's BLAS
+        assert res.beta == pytest.approx(solved.beta, rel=1e-8)
 
 
 def test_failed_optimization_is_reported_as_failed(job) -> None:
