@@ -100,7 +100,7 @@ def main() -> None:
             model = job.model
             base = analyse_flutter(model, job.space.p(job.space.x0))
             t0 = time.perf_counter()
-            ours = optimize(model, job.space, job.spec, model.aircraft.units.g)
+            ours = optimize(model, job.space, job.spec)
             t_ours = time.perf_counter() - t0
             beta_s, n_s, t_s, _ = slsqp(job, base.q_flutter, base.omega_1)
         print(f"{label}: baseline flutter q {base.q_flutter:.6g}")

@@ -34,12 +34,11 @@ def main() -> None:
     with threadpool_limits(limits=1, user_api="blas"):
         for name in PROBLEMS:
             job = prepare(ROOT / "problems" / f"{name}.toml", {"design.ipopt.print_level": 0})
-            g = job.model.aircraft.units.g
             out = {}
             for solver in ("ipopt", "scp"):
                 spec = dataclasses.replace(job.spec, solver=solver)
                 t0 = time.perf_counter()
-                res = optimize(job.model, job.space, spec, g)
+                res = optimize(job.model, job.space, spec)
                 seconds = time.perf_counter() - t0
                 value = res.weight if spec.objective == "min-weight" else res.beta
                 out[solver] = (value, res)

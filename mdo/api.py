@@ -199,7 +199,7 @@ def run_optimization(
     quiet = {} if verbose else {"design.ipopt.print_level": 0}
     with single_blas_thread():
         job = prepare(path, {**quiet, **(overrides or {})})
-        model, res = optimize_converged(job.model, job.space, job.spec, job.model.aircraft.units.g)
+        model, res = optimize_converged(job.model, job.space, job.spec)
     return Optimum(dataclasses.replace(job, model=model), res)
 
 

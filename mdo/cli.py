@@ -436,7 +436,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"({', '.join(job.space.names)}); solver {job.spec.solver}",
         flush=True,
     )
-    model, res = optimize_converged(job.model, job.space, job.spec, ac.units.g)
+    model, res = optimize_converged(job.model, job.space, job.spec)
     job = dataclasses.replace(job, model=model)
     out_dir = _output_dir(args, ac.name, claim=False)
     s = write_results(job, res, out_dir)

@@ -249,7 +249,6 @@ def _start(
     model: StructuralModel,
     space: DesignSpace,
     spec: OptimizationSpec,
-    g: float,
     x_start: np.ndarray | None,
 ) -> _Start:
     """Baseline flutter, weights and the projected start (raises AnalysisError)."""
@@ -257,7 +256,7 @@ def _start(
         raise AnalysisError("optimization needs a [flight] section")
     t0 = time.perf_counter()
     baseline = analyse_flutter(model, space.p(space.x0))
-    w_vec = laminate_weight_vector(model, g)
+    w_vec = laminate_weight_vector(model, model.aircraft.units.g)
     start = space.x0 if x_start is None else np.asarray(x_start, dtype=float)
     projection = project(space, w_vec, spec.budget_limit, start)
     if spec.objective == "max-flutter" and baseline.q_flutter is None:
@@ -274,7 +273,6 @@ def optimize(
     model: StructuralModel,
     space: DesignSpace,
     spec: OptimizationSpec,
-    g: float,
     x_start: np.ndarray | None = None,
 ) -> OptimizationResult:
     """Solve the NLP from ``x_start`` (default: the nominal design clipped to the bounds).
@@ -284,7 +282,7 @@ def optimize(
     convex SCP path, ``solver = "scp"``) solves it, and the optimum is verified
     by a full flutter search (``verify``).
     """
-    start = _start(model, space, spec, g, x_start)
+    start = _start(model, space, spec, x_start)
     if spec.objective == "min-weight":
         met = _minimum_gauge(model, space, spec, start)
         if met is not None:
@@ -426,7 +424,7 @@ def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, sta
             cons.append((freqs[0] / spec.min_first_hz, [1.0], [np.inf]))
         if spec.min_separation_hz is not None:
             cons.append(((freqs[1] - freqs[0]) / spec.min_separation_hz, [1.0], [np.inf]))
-    g, lbg, ubg = zip(*cons, strict=True)
+    constraints, lbg, ubg = zip(*cons, strict=True)
     bounds = {
         "x0": x0,
         "lbx": lo,
@@ -434,7 +432,7 @@ def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, sta
         "lbg": np.concatenate(lbg),
         "ubg": np.concatenate(ubg),
     }
-    return _NLP({"x": w, "f": objective, "g": ca.vertcat(*g)}, bounds, cb, fcb)
+    return _NLP({"x": w, "f": objective, "g": ca.vertcat(*constraints)}, bounds, cb, fcb)
 
 
 def ipopt_options(spec: OptimizationSpec) -> dict[str, Any]:
@@ -526,7 +524,6 @@ def optimize_converged(
     model: StructuralModel,
     space: DesignSpace,
     spec: OptimizationSpec,
-    g: float,
     x_start: np.ndarray | None = None,
 ) -> tuple[StructuralModel, OptimizationResult]:
     """``optimize``, then confirm the optimum on the next finer level.
@@ -536,7 +533,7 @@ def optimize_converged(
     optimum (at most ``MAX_REFINEMENTS`` times); if it still moves, the result
     is reported failed. Returns the model of the final level and the result.
     """
-    res = optimize(model, space, spec, g, x_start)
+    res = optimize(model, space, spec, x_start)
     for k in range(MAX_REFINEMENTS + 1):
         res.level, res.refinements = model.aircraft.ritz.label, k
         if res.status != "converged":
@@ -555,7 +552,7 @@ def optimize_converged(
         model = fine_model
         spec = dataclasses.replace(spec, exchanged=res.exchanged)
         start = res.x0, res.projection  # the user's start, not the warm start below
-        res = optimize(model, space, spec, g, res.x)
+        res = optimize(model, space, spec, res.x)
         res.x0, res.projection = start
     res.status = "failed"
     res.reason = (

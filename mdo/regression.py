@@ -85,7 +85,7 @@ def _frequencies(model: StructuralModel, p: np.ndarray) -> list[float]:
 def run_problem(path: Path, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Optimize one problem file and return its regression record (no files written)."""
     job = prepare(path, {"design.ipopt.print_level": 0, **(overrides or {})})
-    model, res = optimize_converged(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    model, res = optimize_converged(job.model, job.space, job.spec)
     flutter = res.optimum.to_dict() if res.optimum else {}
     finer = res.finer.to_dict() if res.finer else {}
     return {

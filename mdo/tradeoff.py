@@ -349,7 +349,6 @@ def _optimize(job: Job, spec: OptimizationSpec, x_start: list[float] | None) -> 
             job.model,
             job.space,
             spec,
-            job.model.aircraft.units.g,
             x_start=None if x_start is None else np.asarray(x_start, dtype=float),
         )
     except AnalysisError as exc:

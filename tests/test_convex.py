@@ -114,10 +114,9 @@ def test_trust_region_lp_is_dpp(job) -> None:
 
 
 def test_scp_and_ipopt_reach_the_same_optimum(job) -> None:
-    g = job.model.aircraft.units.g
-    ipopt = optimize(job.model, job.space, job.spec, g)
+    ipopt = optimize(job.model, job.space, job.spec)
     scp_spec = type(job.spec)(**{**job.spec.__dict__, "solver": "scp"})
-    scp = optimize(job.model, job.space, scp_spec, g)
+    scp = optimize(job.model, job.space, scp_spec)
     assert ipopt.status == scp.status == "converged", (ipopt.reason, scp.reason)
     # measured 9.7e-9 (9.38138281 against 9.38138290 at this level)
     assert scp.optimum.q_flutter == pytest.approx(ipopt.optimum.q_flutter, rel=1e-7)
@@ -126,6 +125,6 @@ def test_scp_and_ipopt_reach_the_same_optimum(job) -> None:
 
 def test_infeasible_start_is_projected_and_reported(job) -> None:
     x = np.full(job.space.size, 0.2)  # far over the weight budget
-    res = optimize(job.model, job.space, job.spec, job.model.aircraft.units.g, x_start=x)
+    res = optimize(job.model, job.space, job.spec, x_start=x)
     assert res.projection.moved and res.projection.distance > 0
     assert res.status == "converged"

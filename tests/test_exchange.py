@@ -76,7 +76,7 @@ def test_the_an1_1100_lbf_point_converges_after_an_exchange(an1_1100) -> None:
     from mdo.optimize import optimize
 
     job, spec = an1_1100
-    res = optimize(job.model, job.space, spec, job.model.aircraft.units.g)
+    res = optimize(job.model, job.space, spec)
     assert res.status == "converged", res.reason
     assert res.exchanges >= 1 and res.exchanged
     first = min(c.q for c in res.optimum.crossings if c.kind == "onset")
@@ -89,6 +89,6 @@ def test_without_the_exchange_the_same_point_fails_verification(an1_1100, monkey
 
     job, spec = an1_1100
     monkeypatch.setattr(mo, "MAX_EXCHANGES", 0)
-    res = mo.optimize(job.model, job.space, spec, job.model.aircraft.units.g)
+    res = mo.optimize(job.model, job.space, spec)
     assert res.status == "failed" and res.reason.startswith("verification: first crossing")
     assert missed_levels(res)

@@ -18,7 +18,7 @@ def test_optimum_stops_at_the_cap_and_is_flutter_free_below_it() -> None:
     """Uncapped this problem reaches q = 9.386 from the baseline's 7.475 (measured);
     capped at 8.5 the bound is the cap and the design does not flutter below it."""
     job = prepare(PATH, {**COARSE, "design.q_cap": 8.5})
-    res = optimize(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    res = optimize(job.model, job.space, job.spec)
     assert res.status == "converged", res.reason
     assert res.beta == pytest.approx(8.5, rel=1e-9)
     assert res.optimum.q_flutter is None or res.optimum.q_flutter >= 8.5 * (1 - 1e-4)

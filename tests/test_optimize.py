@@ -125,7 +125,7 @@ def test_degree_elevation_keeps_the_field() -> None:
 
 @pytest.fixture(scope="module")
 def solved(job):
-    return optimize(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    return optimize(job.model, job.space, job.spec)
 
 
 def test_or1_optimum_is_converged_verified_and_better(job, solved) -> None:
@@ -153,7 +153,7 @@ def test_multistart_reaches_the_same_optimum(job, solved) -> None:
         # keep the other layers; scale the designed layer onto the budget
         fixed = w @ space.p_fixed
         x *= (job.spec.weight_budget - fixed) / (w @ (space.P @ x))
-        res = optimize(model, space, job.spec, model.aircraft.units.g, x_start=x)
+        res = optimize(model, space, job.spec, x_start=x)
         assert res.status == "converged", res.reason
         # measured: all five within 2.9e-12 of the nominal start's optimum (a vertex:
         # 15 bounds and the budget active); 1e-8 leaves room for another machine's BLAS
@@ -162,7 +162,7 @@ def test_multistart_reaches_the_same_optimum(job, solved) -> None:
 
 def test_failed_optimization_is_reported_as_failed(job) -> None:
     spec = type(job.spec)(**{**job.spec.__dict__, "ipopt": {"max_iter": 2}})
-    res = optimize(job.model, job.space, spec, job.model.aircraft.units.g)
+    res = optimize(job.model, job.space, spec)
     assert res.status == "failed"
     assert "Maximum_Iterations_Exceeded" in res.reason
 
@@ -180,7 +180,7 @@ def test_design_inputs_are_validated(tmp_path) -> None:
 
 def test_min_weight_meets_the_required_flutter_q_with_less_weight() -> None:
     job = prepare(PROBLEMS / "or1_min_weight.toml", COARSE)
-    res = optimize(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    res = optimize(job.model, job.space, job.spec)
     assert res.status == "converged", res.reason
     assert res.optimum.q_flutter >= job.spec.q_required * (1 - 1e-4)
     assert res.optimum.q_flutter == pytest.approx(job.spec.q_required, rel=1e-4)
@@ -221,7 +221,7 @@ def test_frequency_separation_constraint_is_met_and_active() -> None:
             "design.frequency": {"min_separation_hz": 12.5},
         },
     )
-    res = optimize(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    res = optimize(job.model, job.space, job.spec)
     assert res.status == "converged", res.reason
     mats = job.model.evaluate(job.space.p(res.x))
     f = elastic_frequencies(mats["M"], mats["Kc"], 2, 2, False)[0]
@@ -232,7 +232,7 @@ def test_frequency_separation_constraint_is_met_and_active() -> None:
 def test_optimum_is_confirmed_on_the_next_finer_level() -> None:
     """optimize_converged re-analyses the optimum one level finer and records the change."""
     job = prepare(PROBLEMS / "or1_tailoring.toml", {**COARSE, "design.ipopt.print_level": 0})
-    model, res = optimize_converged(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    model, res = optimize_converged(job.model, job.space, job.spec)
     assert res.status == "converged", res.reason
     check = res.finer
     assert check is not None and check.ok and check.level != res.level
@@ -250,10 +250,10 @@ def test_optimum_that_moves_on_the_finer_level_is_refined_or_failed() -> None:
     """A tolerance below the coarse optimum's change moves the run to a finer level."""
     over = {**COARSE, "design.ipopt.print_level": 0}
     job = prepare(PROBLEMS / "or1_tailoring.toml", over)
-    _, first = optimize_converged(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    _, first = optimize_converged(job.model, job.space, job.spec)
     tol = max(0.5 * first.finer.change, 1e-3)
     job = prepare(PROBLEMS / "or1_tailoring.toml", {**over, "ritz.tolerance": tol})
-    model, res = optimize_converged(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    model, res = optimize_converged(job.model, job.space, job.spec)
     assert res.refinements >= 1 and model.aircraft.ritz.label != job.model.aircraft.ritz.label
     if res.status == "converged":
         assert res.finer.change <= tol

@@ -94,7 +94,7 @@ def test_same_optimum_on_repeated_runs_and_with_two_threads() -> None:
 
 def test_interrupted_write_keeps_the_previous_results(tmp_path, monkeypatch) -> None:
     job = prepare(PROBLEMS / "or1_min_weight.toml", {"design.ipopt.print_level": 0, **COARSE})
-    res = optimize(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    res = optimize(job.model, job.space, job.spec)
     out = tmp_path / "OR1_min_weight"
     write_results(job, res, out)
     before = json.loads((out / "summary.json").read_text())

@@ -125,7 +125,7 @@ def test_q_required_met_at_minimum_gauge_returns_that_design(tmp_path) -> None:
     from mdo.run import prepare
 
     job = prepare(PROBLEMS / "or1_min_weight.toml", {**COARSE, "design.q_required": 1.0})
-    res = optimize(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    res = optimize(job.model, job.space, job.spec)
     assert res.status == "converged" and "already met at the minimum gauges" in res.reason
     assert res.x == pytest.approx(job.space.lower)
     assert res.optimum is not None and res.optimum.q_flutter >= 1.0

@@ -243,8 +243,7 @@ def test_min_first_hz_is_met_active_and_changes_the_optimum() -> None:
     random starts the constrained optimum repeats to 2.5e-12 and f1 to 1.7e-12)."""
     bound = 4.28
     free_job = prepare(PROBLEMS / "or1_tailoring.toml", QUIET)
-    g = free_job.model.aircraft.units.g
-    free = mo.optimize(free_job.model, free_job.space, free_job.spec, g)
+    free = mo.optimize(free_job.model, free_job.space, free_job.spec)
     assert free.status == "converged", free.reason
     f_free = _first_two_hz(free_job, free.x)[0]
     assert f_free == pytest.approx(4.25423616, rel=1e-8)
@@ -254,7 +253,7 @@ def test_min_first_hz_is_met_active_and_changes_the_optimum() -> None:
         PROBLEMS / "or1_tailoring.toml", {**QUIET, "design.frequency": {"min_first_hz": bound}}
     )
     assert job.spec.min_first_hz == bound
-    res = mo.optimize(job.model, job.space, job.spec, g)
+    res = mo.optimize(job.model, job.space, job.spec)
     assert res.status == "converged", res.reason
     assert res.solver_status == "Solve_Succeeded"
     f1 = _first_two_hz(job, res.x)[0]
@@ -321,7 +320,7 @@ def test_flutter_bound_is_capped_at_beta_cap_times_the_baseline(
     assert mo.BETA_CAP == 200.0  # the value docs/tradeoff.md states
     job = prepare(PROBLEMS / "or1_tailoring.toml", QUIET)
     monkeypatch.setattr(mo, "BETA_CAP", 1.1)
-    res = mo.optimize(job.model, job.space, job.spec, job.model.aircraft.units.g)
+    res = mo.optimize(job.model, job.space, job.spec)
     q0 = res.baseline.q_flutter
     assert res.solver_status == "Solve_Succeeded"
     assert res.beta / q0 == pytest.approx(1.1, rel=1e-8)
