@@ -14,6 +14,7 @@ round-off can never turn it into a crossing.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -1118,16 +1119,72 @@ def truncation_confirmed(full: Aeroelastic, res: FlutterResult) -> bool:
     return eigenvalue_near(full, q * (1.0 + TRUNCATION_RTOL), onset.lam).real > 0.0
 
 
+#: Farthest relative move of the onset from the reduced to the unreduced matrices that
+#: ``onset_on_full`` follows; beyond it the reduced basis is enlarged instead.
+TRUNCATION_FOLLOW = 0.02
+
+
+def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None:
+    """The reduced search's onset moved onto the unreduced matrices, or None.
+
+    The critical root is continued on ``full`` from the reduced onset (nearest
+    eigenvalue; steps doubling from TRUNCATION_RTOL of q, towards lower q when
+    it is already unstable there) until its damping changes sign within
+    TRUNCATION_FOLLOW of the reduced q; Brent's method refines that crossing and
+    ``truncation_confirmed`` must hold at it. q, lambda_a and the flutter
+    frequency are then the unreduced model's; the sweep, the mode shape and the
+    mechanism stay those of the reduced search.
+    """
+    q_r = res.q_flutter
+    if q_r is None or q_r <= 0.0:
+        return None
+    onset = next(c for c in res.crossings if c.kind == "onset")
+    la = eigenvalue_near(full, q_r, onset.lam)
+    direction = -1.0 if la.real > 0.0 else 1.0
+    qa, step = q_r, TRUNCATION_RTOL
+    while True:
+        if step > TRUNCATION_FOLLOW:
+            return None
+        qb = q_r * (1.0 + direction * step)
+        lb = eigenvalue_near(full, qb, la)
+        if (lb.real > 0.0) != (la.real > 0.0):
+            break
+        qa, la, step = qb, lb, 2.0 * step
+    (q0, l0), (q1, l1) = sorted([(qa, la), (qb, lb)], key=lambda t: t[0])
+    q_star, lam = refine_crossing(full, q0, l0, q1, l1)
+    moved = _with_onset(res, onset, q_star, lam)
+    return moved if truncation_confirmed(full, moved) else None
+
+
+def _with_onset(res: FlutterResult, onset: Crossing, q: float, lam: complex) -> FlutterResult:
+    """``res`` with its onset crossing at (q, lam) and the values that follow from it."""
+    new = dataclasses.replace(onset, q=q, lam=lam)
+    found = sorted((new if c is onset else c for c in res.crossings), key=lambda c: c.q)
+    omega_f = abs(lam.imag)
+    scale = res.Omega / abs(onset.lam.imag) if onset.lam.imag != 0.0 else 0.0
+    return dataclasses.replace(
+        res,
+        q_flutter=q,
+        lambda_a=q * res.lambda_a_per_q,
+        frequency_hz=omega_f / (2.0 * math.pi),
+        Omega=omega_f * scale,
+        frequency_ratio=omega_f / res.omega_1,
+        crossings=found,
+    )
+
+
 def analyse_flutter(
     model: StructuralModel, p: np.ndarray | None = None, q_max: float | None = None
 ) -> FlutterResult:
     """Full flutter search of a design from q = 0 to q_max (default: the flight condition's).
 
     The search runs on the first ``FLUTTER_MODES`` wing modes; the unreduced
-    matrices then confirm the onset (``truncation_confirmed``), and the basis is
-    doubled until they do (all w functions at the end). At high dynamic
-    pressure the aerodynamic stiffness couples many modes: on the AN1
-    tailoring optimum (lambda_a 290) 32 modes put the onset 2.6 % high.
+    matrices then confirm the onset (``truncation_confirmed``). When they do
+    not, the onset is followed onto them (``onset_on_full``: within 2 %), and
+    failing that the basis is doubled and the search repeats (all w functions
+    at the end). At high dynamic pressure the aerodynamic stiffness couples
+    many modes: on the AN1 tailoring optimum (lambda_a 290) 32 modes put the
+    onset 12 % low and 64 modes 1.5 % high.
     """
     flight = model.flight
     q_top = flight.q_max if q_max is None else q_max
@@ -1148,4 +1205,7 @@ def analyse_flutter(
         full = full or aeroelastic(model, p, None)
         if truncation_confirmed(full, res):
             return res
+        moved = onset_on_full(full, res)
+        if moved is not None:
+            return moved
         modes = 2 * modes if 2 * modes < model.space.n_w else None
