@@ -25,6 +25,7 @@ from mdo.threads import single_blas_thread
 
 if TYPE_CHECKING:  # the commands import what they use: `mdo modes` loads no optimizer
     from mdo.api import FlutterAnalysis
+    from mdo.envelope import MachPoint
     from mdo.problem import Problem
     from mdo.run import Job
 
@@ -303,6 +304,84 @@ def cmd_flutter(args: argparse.Namespace) -> int:
         )
     for p in plots:
         print(f"  plot: {p}")
+    return 0
+
+
+def _envelope_altitude(point: MachPoint) -> str:
+    """h_F, or where the matched point lies beyond the band ('< 0', '> 60000')."""
+    from mdo.envelope import EVERYWHERE, NO_FLUTTER
+
+    prefix = {NO_FLUTTER: "< ", EVERYWHERE: "> "}.get(point.status, "")
+    return f"{prefix}{point.altitude:.0f}"
+
+
+def cmd_envelope(args: argparse.Namespace) -> int:
+    """Matched-point flutter over the file's [envelope]; 4 when a Mach number lacks margin."""
+    from mdo.envelope import analyse_envelope
+    from mdo.files import write_atomic
+
+    problem = _load(args.file, _overrides(args))
+    result = analyse_envelope(problem)
+    env, u = result.envelope, problem.aircraft.units
+    summary = {
+        "name": problem.aircraft.name,
+        "boundary": problem.aircraft.fuselage.boundary,
+        "units": u.describe(),
+        **result.to_dict(),
+    }
+    plots = []
+    if not args.no_plots:
+        from mdo.plots import plot_envelope
+
+        out_dir = _output_dir(args, problem.aircraft.name)
+        plots = [plot_envelope(result, out_dir / "envelope.png")]
+    summary["plots"] = [str(p) for p in plots]
+    if plots:
+        text = json.dumps(summary, indent=2).encode("utf-8")
+        write_atomic(plots[0].with_name("envelope.json"), lambda f: f.write(text))
+    _warn(result.estimate.warning("flutter q"))
+    _warn_all(tuple(dict.fromkeys(n for p in result.points for n in p.notes)))
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        a, e = env.altitude_unit, env.eas_unit
+        print(
+            f"{problem.aircraft.name}: matched-point flutter, {problem.aircraft.fuselage.boundary}"
+            f" root; altitude {summary['altitude_min']:g} ... {summary['altitude_max']:g} {a},"
+            f" dive EAS {summary['dive_eas']:.5g} {e}, required EAS margin"
+            f" {100 * env.margin:g} %"
+        )
+        print(
+            f"  model: {result.level} (levels {', '.join(result.estimate.levels)}), estimated"
+            f" error of flutter q {100 * result.estimate.worst:.2g} %"
+        )
+        print(
+            f"  {'Mach':>5} {'h_F [' + a + ']':>11} {'h_dive':>8} {'q_F [' + u.pressure + ']':>17}"
+            f" {'EAS_F [' + e + ']':>11} {'limit [' + e + ']':>10} {'margin':>8}  mechanism"
+        )
+        for p in result.points:
+            q = f"> {p.q_searched:.4g}" if p.q_flutter is None else f"{p.q_flutter:.5g}"
+            margin = (">" if p.q_flutter is None else "") + f"{100 * p.margin:+.1f}"
+            dive = "-" if p.dive_altitude is None else f"{p.dive_altitude:.0f}"
+            print(
+                f"  {p.mach:>5g} {_envelope_altitude(p):>11} {dive:>8} {q:>17}"
+                f" {p.flutter_eas:>11.4g} {p.eas_limit:>10.4g} {margin:>6} %"
+                f"  {p.description}{'' if p.has_margin else '  LACKS MARGIN'}"
+            )
+        print(
+            f"  h_F '< {summary['altitude_min']:g}': no flutter in the envelope (q_F at the"
+            f" airspeed of altitude_min); '> {summary['altitude_max']:g}': flutters everywhere;"
+            f" limit = min(dive EAS, EAS at altitude_min)"
+        )
+        for p in plots:
+            print(f"  plot: {p}")
+    if result.lacking:
+        print(
+            f"error: {args.file}: below the required {100 * env.margin:g} % EAS flutter margin at "
+            + ", ".join(f"Mach {p.mach:g} ({100 * p.margin:+.1f} %)" for p in result.lacking),
+            file=sys.stderr,
+        )
+        return EXIT_NOT_CONVERGED
     return 0
 
 
@@ -636,6 +715,14 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--out", help="output folder (default results/NAME)")
     f.add_argument("--no-plots", action="store_true", help="skip the plots")
     f.set_defaults(func=cmd_flutter)
+    e = sub.add_parser("envelope", help="matched-point flutter and EAS margin over [envelope]")
+    e.add_argument("file", help="problem file (TOML) with an [envelope] section")
+    e.add_argument("--terms", type=terms_argument, help=TERMS_HELP)
+    e.add_argument("--basis", choices=BASES, help="trial functions (default from the file)")
+    e.add_argument("--json", action="store_true", help="print one JSON object")
+    e.add_argument("--out", help="output folder (default results/NAME)")
+    e.add_argument("--no-plots", action="store_true", help="skip the plot and envelope.json")
+    e.set_defaults(func=cmd_envelope)
     w = sub.add_parser("sweep", help="run one scalar input through modes and flutter")
     w.add_argument("file", help="problem file (TOML)")
     w.add_argument(

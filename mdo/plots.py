@@ -12,8 +12,17 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from mdo.aircraft import lambda_a_per_q
+from mdo.atmosphere import ALTITUDE_UNITS, speed_unit
 from mdo.basis import trial_space
 from mdo.design import DesignSpace
+from mdo.envelope import (
+    EVERYWHERE,
+    MATCHED,
+    NO_FLUTTER,
+    EnvelopeResult,
+    constant_q_mach,
+    eas_q,
+)
 from mdo.files import write_atomic
 from mdo.flutter import FlutterResult
 from mdo.model import StructuralModel
@@ -518,3 +527,82 @@ def _save(fig: Figure, path: Path, dpi: int = 100) -> None:
     The figure is not registered with pyplot, so it needs no closing.
     """
     write_atomic(path, lambda f: fig.savefig(f, format=path.suffix[1:], dpi=dpi))
+
+
+def plot_envelope(result: EnvelopeResult, path: Path) -> Path:
+    """Altitude against Mach: the matched flutter points, the dive line (EAS = dive EAS),
+    the required flutter boundary (dive EAS x (1 + margin)), the altitude band, and the
+    margin of each Mach number (green: has the required margin, red: lacks it).
+
+    A matched point below altitude_min (no flutter in the envelope) is a downward
+    triangle on altitude_min, one above altitude_max (flutters everywhere) an upward
+    triangle on altitude_max.
+    """
+    env, units = result.envelope, result.units
+    per_alt = ALTITUDE_UNITS[env.altitude_unit]
+    h = np.linspace(env.altitude_min, env.altitude_max, 200)
+    q_dive = eas_q(env.dive_eas, units)
+    m_dive = constant_q_mach(q_dive, h, units)
+    m_req = constant_q_mach((1.0 + env.margin) ** 2 * q_dive, h, units)
+    lo, hi = min(env.mach), max(env.mach)
+    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
+    ax = fig.subplots()
+    inside = np.minimum(m_dive, hi)
+    ax.fill_betweenx(
+        h / per_alt, lo, inside, where=inside >= lo, color="tab:blue", alpha=0.12, label="envelope"
+    )
+    dive = env.dive_eas / speed_unit(env.eas_unit, units)
+    ax.plot(m_dive, h / per_alt, "k-", lw=1.5, label=f"dive line: EAS {dive:.5g} {env.eas_unit}")
+    ax.plot(
+        m_req,
+        h / per_alt,
+        "r--",
+        lw=1.2,
+        label=f"required flutter boundary: {1.0 + env.margin:.4g} x dive EAS (flutter below it)",
+    )
+    for alt in (env.altitude_min, env.altitude_max):
+        ax.axhline(alt / per_alt, color="0.4", ls=":", lw=1)
+    matched = [p for p in result.points if p.status == MATCHED]
+    if matched:
+        ax.plot(
+            [p.mach for p in matched],
+            [p.altitude for p in matched],
+            "-",
+            color="tab:purple",
+            lw=1,
+            label="flutter boundary (matched points)",
+        )
+    for i, p in enumerate(result.points):
+        mark = {MATCHED: "o", NO_FLUTTER: "v"}.get(p.status, "^")
+        colour = "tab:green" if p.has_margin else "tab:red"
+        ax.plot(p.mach, p.altitude, mark, color=colour, ms=9, mec="k", clip_on=False)
+        text = f"{'>' if p.q_flutter is None else ''}{100.0 * p.margin:+.1f} %"
+        offset = 12 + 10 * (i % 2)  # neighbours' labels at two heights
+        ax.annotate(
+            text,
+            (p.mach, p.altitude),
+            textcoords="offset points",
+            xytext=(0, offset if p.status == NO_FLUTTER else -offset - 4),
+            ha="center",
+            fontsize=8,
+            color=colour,
+            weight="bold",
+        )
+    for mark, what in (("o", "matched flutter point"), ("v", NO_FLUTTER), ("^", EVERYWHERE)):
+        ax.plot([], [], mark, color="0.6", mec="k", label=what)
+    ax.set_xlim(lo - 0.1 * (hi - lo + 1.0), hi + 0.1 * (hi - lo + 1.0))
+    span = env.altitude_max - env.altitude_min
+    ax.set_ylim(
+        (env.altitude_min - 0.06 * span) / per_alt, (env.altitude_max + 0.04 * span) / per_alt
+    )
+    ax.set_xlabel("Mach number")
+    ax.set_ylabel(f"altitude (geopotential) [{env.altitude_unit}]")
+    ax.set_title(
+        f"{result.name}: matched-point flutter; EAS margin (required "
+        f"{100.0 * env.margin:.3g} %) at each Mach number",
+        fontsize=10,
+    )
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    _save(fig, path, dpi=110)
+    return path

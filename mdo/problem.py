@@ -23,6 +23,7 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
+    ValidationInfo,
     field_validator,
     model_validator,
 )
@@ -30,6 +31,7 @@ from pydantic import (
 from mdo import levels
 from mdo.aerodynamics import Flight
 from mdo.aircraft import Aircraft, Fuselage, RitzOptions, lambda_a_per_q
+from mdo.atmosphere import ALTITUDE_RANGE, ALTITUDE_UNITS, SPEED_UNITS, speed_unit
 from mdo.basis import BASES
 from mdo.laminate import Layer, ThicknessField, plane_control_values
 from mdo.levels import QCF_MAX_TERMS
@@ -233,6 +235,41 @@ class FlightIn(_Strict):
         return self
 
 
+class EnvelopeIn(_Strict):
+    """``[envelope]``: Mach numbers, an altitude band and a dive line of constant EAS."""
+
+    mach: Annotated[list[Annotated[float, Field(gt=1.0, allow_inf_nan=False)]], Field(min_length=1)]
+    altitude_unit: Literal[tuple(ALTITUDE_UNITS)]  # type: ignore[valid-type]
+    altitude_min: Finite
+    altitude_max: Finite
+    dive_eas: Positive
+    dive_eas_unit: Literal[tuple(SPEED_UNITS)]  # type: ignore[valid-type]
+    margin: Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)] = 0.15
+
+    @field_validator("mach")
+    @classmethod
+    def _increasing(cls, v: list[float]) -> list[float]:
+        if any(b <= a for a, b in zip(v, v[1:], strict=False)):
+            raise ValueError(f"must be strictly increasing (got {v})")
+        return v
+
+    @field_validator("altitude_min", "altitude_max")
+    @classmethod
+    def _tabulated(cls, v: float, info: ValidationInfo) -> float:
+        unit = info.data.get("altitude_unit")
+        if unit is not None:
+            lo, hi = (h / ALTITUDE_UNITS[unit] for h in ALTITUDE_RANGE)
+            if not lo <= v <= hi:
+                raise ValueError(
+                    f"must be within the ICAO standard atmosphere, {lo:.6g} ... {hi:.6g}"
+                    f" {unit} (got {v:g})"
+                )
+        if info.field_name == "altitude_max" and "altitude_min" in info.data:
+            if not v > info.data["altitude_min"]:
+                raise ValueError(f"must be above altitude_min = {info.data['altitude_min']:g}")
+        return v
+
+
 class VariableIn(_Strict):
     kind: Literal["thickness", "angle"]
     layers: Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=1)]
@@ -314,6 +351,7 @@ class ProblemIn(_Strict):
     reference: ReferenceIn
     ritz: RitzIn = RitzIn()
     flight: FlightIn | None = None
+    envelope: EnvelopeIn | None = None
     design: DesignIn | None = None
 
     @field_validator("name")
@@ -325,6 +363,42 @@ class ProblemIn(_Strict):
                 f" starting with a letter or digit (it names the results folder; got {v!r})"
             )
         return v
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """The ``[envelope]`` of a problem in model units (docs/envelope.md).
+
+    Attributes
+    ----------
+    mach : tuple of float
+        Mach numbers, ascending.
+    altitude_min, altitude_max : float
+        Altitude band [m, geopotential].
+    dive_eas : float
+        Dive line: the largest equivalent airspeed [length/s].
+    margin : float
+        Required flutter margin on EAS (0.15: flutter EAS >= 1.15 dive EAS).
+    altitude_unit, eas_unit : str
+        Units of the file, used to report (``ALTITUDE_UNITS``, ``SPEED_UNITS``).
+    gamma : float
+        Ratio of specific heats of the piston theory (from ``[flight]``, else 1.4).
+    thickness_term : bool
+        Piston-theory thickness term (from ``[flight]``, else on).
+    q_points : int
+        Seed points of each flutter sweep (from ``[flight]``, else 11).
+    """
+
+    mach: tuple[float, ...]
+    altitude_min: float
+    altitude_max: float
+    dive_eas: float
+    margin: float
+    altitude_unit: str
+    eas_unit: str
+    gamma: float
+    thickness_term: bool
+    q_points: int
 
 
 @dataclass(frozen=True)
@@ -343,6 +417,8 @@ class Problem:
         The flight condition of the flutter sweep, when the file has one.
     warnings : tuple of str
         Values that are valid but implausible (``plausibility_warnings``).
+    envelope : Envelope or None
+        The flight envelope of ``mdo envelope``, when the file has one.
     """
 
     path: Path
@@ -350,6 +426,7 @@ class Problem:
     aircraft: Aircraft
     flight: Flight | None
     warnings: tuple[str, ...] = ()
+    envelope: Envelope | None = None
 
 
 _UNION_TAGS = ("function-after", "bool", "float", "constrained-float", "int", "str")
@@ -456,7 +533,8 @@ def problem_from_data(data: dict[str, Any], path: str | Path = "<data>") -> Prob
     flight = build_flight(spec.flight, aircraft)
     if spec.design is not None:
         _check_design(spec, path, flight)
-    return Problem(Path(path), spec, aircraft, flight, plausibility_warnings(spec, path))
+    envelope = build_envelope(spec.envelope, spec.flight, aircraft)
+    return Problem(Path(path), spec, aircraft, flight, plausibility_warnings(spec, path), envelope)
 
 
 #: Plausible (lowest, highest) weight density and E1 of a structural material, per
@@ -486,11 +564,15 @@ def plausibility_warnings(spec: ProblemIn, path: str | Path) -> tuple[str, ...]:
                     f" structural material in {spec.units} units ({lo:g} ... {hi:g}):"
                     " is the file in the other unit system?"
                 )
-    if spec.flight is not None and not PISTON_MACH[0] <= spec.flight.mach <= PISTON_MACH[1]:
-        out.append(
-            f"{path}: flight.mach = {spec.flight.mach:g} is outside {PISTON_MACH[0]:g} ..."
-            f" {PISTON_MACH[1]:g}, where first-order piston theory describes the airloads"
-        )
+    machs = [("flight.mach", spec.flight.mach)] if spec.flight is not None else []
+    if spec.envelope is not None:
+        machs += [(f"envelope.mach[{i}]", m) for i, m in enumerate(spec.envelope.mach, start=1)]
+    for key, mach in machs:
+        if not PISTON_MACH[0] <= mach <= PISTON_MACH[1]:
+            out.append(
+                f"{path}: {key} = {mach:g} is outside {PISTON_MACH[0]:g} ..."
+                f" {PISTON_MACH[1]:g}, where first-order piston theory describes the airloads"
+            )
     return tuple(out)
 
 
@@ -518,6 +600,32 @@ def build_flight(flight: FlightIn | None, aircraft: Aircraft) -> Flight | None:
     if q_max is None:
         q_max = flight.lambda_a_max / lambda_a_per_q(aircraft)
     return Flight(flight.mach, speed, flight.gamma, flight.thickness_term, q_max, flight.q_points)
+
+
+def build_envelope(
+    envelope: EnvelopeIn | None, flight: FlightIn | None, aircraft: Aircraft
+) -> Envelope | None:
+    """Envelope in model units: altitudes in metres, the dive EAS in length/s.
+
+    The piston-theory settings (gamma, thickness term, seed points) are those of
+    ``[flight]``, or its defaults when the file has none.
+    """
+    if envelope is None:
+        return None
+    piston = flight or FlightIn.model_construct()  # its defaults, unvalidated
+    metres = ALTITUDE_UNITS[envelope.altitude_unit]
+    return Envelope(
+        tuple(envelope.mach),
+        envelope.altitude_min * metres,
+        envelope.altitude_max * metres,
+        envelope.dive_eas * speed_unit(envelope.dive_eas_unit, aircraft.units),
+        envelope.margin,
+        envelope.altitude_unit,
+        envelope.dive_eas_unit,
+        piston.gamma,
+        piston.thickness_term,
+        piston.q_points,
+    )
 
 
 def build_aircraft(spec: ProblemIn, path: str | Path) -> Aircraft:
