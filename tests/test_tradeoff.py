@@ -62,9 +62,9 @@ def count_optimize(monkeypatch: pytest.MonkeyPatch) -> list[float]:
     calls: list[float] = []
     real = tr.optimize_converged
 
-    def counted(model, space, spec, g, x_start=None):  # noqa: ANN001, ANN202
+    def counted(model, space, spec, x_start=None):  # noqa: ANN001, ANN202
         calls.append(spec.weight_budget if spec.objective == "max-flutter" else spec.q_required)
-        return real(model, space, spec, g, x_start=x_start)
+        return real(model, space, spec, x_start=x_start)
 
     monkeypatch.setattr(tr, "optimize_converged", counted)
     return calls
