@@ -29,11 +29,11 @@ from typing import Any
 
 from threadpoolctl import threadpool_limits
 
-from mdo.aircraft import lambda_a_per_q, omega_scale
-from mdo.flutter import aeroelastic, analyse_flutter, flutter_search, grid
-from mdo.model import build_structural_model
+from mdo.aeroelastic.flutter import aeroelastic, analyse_flutter, flutter_search, grid
 from mdo.problem import load_problem
 from mdo.refinement import refined_flutter
+from mdo.structure.aircraft import lambda_a_per_q, omega_scale
+from mdo.structure.model import build_structural_model
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ("an1", "or1")

@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from mdo.model import build_structural_model
-from mdo.modes import generalized_eigh
 from mdo.problem import load_problem
 from mdo.refinement import elastic_frequencies, refined_modes
+from mdo.structure.model import build_structural_model
+from mdo.structure.modes import generalized_eigh
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ("an1", "or1")
@@ -61,7 +61,7 @@ def _fe_frequencies(name: str) -> np.ndarray:
 
 def measure(ac: Any, fe: np.ndarray) -> dict[str, Any]:
     """Build, matrices, eigen-solution and ``free_vibration`` times [ms] of one level."""
-    from mdo.modes import free_vibration
+    from mdo.structure.modes import free_vibration
 
     build = _median_ms(lambda: build_structural_model(ac), budget=0.5, most=10)
     model = build_structural_model(ac)

@@ -20,11 +20,11 @@ import numpy as np
 import scipy.optimize
 from threadpoolctl import threadpool_limits
 
-from mdo.design import laminate_weight_vector
-from mdo.flutter import analyse_flutter
-from mdo.optimize import optimize
+from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.optimization.design import laminate_weight_vector
+from mdo.optimization.optimize import optimize
+from mdo.optimization.sensitivities import DampingSpec, damping_values
 from mdo.run import prepare
-from mdo.sensitivities import DampingSpec, damping_values
 
 ROOT = Path(__file__).resolve().parents[1]
 

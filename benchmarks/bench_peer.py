@@ -18,7 +18,8 @@ For each plate the script
    six frequencies and ``Q_TARGET`` on the first-instability q, with its wall time
    (``panels``' own matrix build included);
 4. does the same for mdo on its default trial space (``basis = "tensor"``) at the fixed
-   levels ``MDO_LEVELS`` (indices of the nested sequence, ``mdo.levels.neighbour``), timing
+   levels ``MDO_LEVELS`` (indices of the nested sequence,
+   ``mdo.structure.levels.neighbour``), timing
    the model build (once per level), ``free_vibration`` and ``analyse_flutter`` separately;
    the time of a level at the targets is build + modes + flutter search;
 5. runs mdo's default ``terms = "auto"`` selection (``refined_modes`` for the frequencies,
@@ -87,7 +88,7 @@ FE_REFERENCE_FILE = ROOT / "tests" / "data" / "fe_references.json"
 #: mdo trial space (``load_problem`` overrides; ``terms = "auto"`` is the default).
 MDO_OVERRIDES: dict[str, Any] = {"ritz.basis": "tensor"}
 
-#: mdo fixed levels: indices of the nested sequence of the trial space (``mdo.levels``).
+#: mdo fixed levels: indices of the nested sequence of the trial space (``mdo.structure.levels``).
 MDO_LEVELS = tuple(range(10))
 
 #: ``panels`` levels m = n of the scan (``panels`` codes Bardell terms up to 30).
@@ -345,10 +346,10 @@ def mdo_problem(path: Path) -> Any:
 
 def run_mdo(path: Path, index: int) -> Result:
     """mdo's frequencies and first instability at level ``index``, timed from the build."""
-    from mdo import levels
-    from mdo.flutter import analyse_flutter
-    from mdo.model import build_structural_model
-    from mdo.modes import AnalysisError, free_vibration
+    from mdo.aeroelastic.flutter import analyse_flutter
+    from mdo.structure import levels
+    from mdo.structure.model import build_structural_model
+    from mdo.structure.modes import AnalysisError, free_vibration
 
     problem = mdo_problem(path)
     ac = problem.aircraft

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
-from mdo.optimize import optimize
+from mdo.optimization.optimize import optimize
 from mdo.run import prepare
 
 ROOT = Path(__file__).resolve().parents[1]

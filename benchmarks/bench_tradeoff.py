@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import mdo.tradeoff as tr
+import mdo.studies.tradeoff as tr
 
 ROOT = Path(__file__).resolve().parents[1]
 FILE = ROOT / "problems" / "or1_tailoring.toml"

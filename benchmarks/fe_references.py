@@ -1,6 +1,7 @@
-"""Converged finite-element reference values of the verification cases (mdo.fecheck, pyfe3d).
+"""Converged finite-element reference values of the verification cases (pyfe3d,
+``mdo.studies.fecheck``).
 
-For every case of ``CASES`` the script runs ``mdo.fecheck.fe_check`` (pyfe3d ``Quad4``
+For every case of ``CASES`` the script runs ``mdo.studies.fecheck.fe_check`` (pyfe3d ``Quad4``
 Mindlin elements on n x n meshes of the mapped trapezoid, Craig-Bampton reduction to the
 lowest clamped-root plate modes, piston theory) on the case's three meshes and records
 
@@ -168,8 +169,8 @@ def instability_kind(q: float | None, frequency_hz: float | None, scale_hz: floa
 
 def basis_check(path: Path, basis_modes: int) -> dict[str, Any]:
     """Largest relative change of frequencies and onset q from basis_modes / 2 to basis_modes."""
-    from mdo.fecheck import analyse_mesh
     from mdo.problem import load_problem
+    from mdo.studies.fecheck import analyse_mesh
 
     prob = load_problem(path)
     half, full = (
@@ -192,8 +193,8 @@ def basis_check(path: Path, basis_modes: int) -> dict[str, Any]:
 
 def run_case(name: str, case: Case) -> dict[str, Any]:
     """FE check of one case, as its JSON record."""
-    from mdo.fecheck import fe_check
     from mdo.problem import load_problem
+    from mdo.studies.fecheck import fe_check
 
     path = ROOT / case.problem
     start = time.perf_counter()
@@ -332,7 +333,7 @@ def write_references(records: dict[str, dict[str, Any]]) -> None:
     cases = {k: cases[k] for k in sorted(cases, key=lambda k: list(CASES).index(k))}
     doc = {
         "source": (
-            f"mdo.fecheck with pyfe3d {metadata.version('pyfe3d')} (Quad4 Mindlin elements,"
+            f"mdo.studies.fecheck with pyfe3d {metadata.version('pyfe3d')} (Quad4 Mindlin elements,"
             " selective integration, one-point shear in every element), "
             "benchmarks/fe_references.py"
         ),
@@ -379,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
             print_case(name, rec, peer)
         summary(records)
         return 0
-    from mdo.fecheck import FELibraryMissing, require_pyfe3d
+    from mdo.studies.fecheck import FELibraryMissing, require_pyfe3d
 
     try:
         require_pyfe3d()

@@ -54,9 +54,7 @@ import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
-from mdo.aircraft import lambda_a_per_q  # noqa: E402
-from mdo.cli import main as mdo_main  # noqa: E402
-from mdo.flutter import (  # noqa: E402
+from mdo.aeroelastic.flutter import (  # noqa: E402
     FlutterResult,
     aeroelastic,
     analyse_flutter,
@@ -64,11 +62,13 @@ from mdo.flutter import (  # noqa: E402
     mechanism,
     solve_roots,
 )
-from mdo.levels import TENSOR_DEGREES, tensor_degrees  # noqa: E402
-from mdo.model import StructuralModel, build_structural_model  # noqa: E402
-from mdo.modes import AnalysisError, free_vibration  # noqa: E402
+from mdo.cli import main as mdo_main  # noqa: E402
 from mdo.problem import load_problem  # noqa: E402
 from mdo.refinement import flutter_q, refine, refined_modes  # noqa: E402
+from mdo.structure.aircraft import lambda_a_per_q  # noqa: E402
+from mdo.structure.levels import TENSOR_DEGREES, tensor_degrees  # noqa: E402
+from mdo.structure.model import StructuralModel, build_structural_model  # noqa: E402
+from mdo.structure.modes import AnalysisError, free_vibration  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
@@ -104,7 +104,7 @@ class Outcome:
     error : str
         Analysis error ("" when it succeeded).
     q_flutter, lambda_a, frequency_hz, frequency_ratio, rigid_share : float or None
-        First onset of instability found by ``mdo.flutter.analyse_flutter``; q = 0
+        First onset of instability found by ``mdo.aeroelastic.flutter.analyse_flutter``; q = 0
         (mechanism ``divergence``) for a statically unstable aircraft.
     mechanism : str
         Its mechanism (``none`` when stable up to q_max).
@@ -194,7 +194,7 @@ def classify_onsets(model: StructuralModel, res: FlutterResult) -> list[tuple[fl
     """(lambda_a, mechanism, frequency [Hz]) of every onset crossing of a flutter result.
 
     ``analyse_flutter`` classifies only the first onset; the later ones are
-    classified here with the same rule (``mdo.flutter.mechanism``). An onset at
+    classified here with the same rule (``mdo.aeroelastic.flutter.mechanism``). An onset at
     q = 0 (static instability) can only be the first one: its class is taken from
     ``analyse_flutter``.
     """

@@ -13,12 +13,12 @@ import math
 
 import numpy as np
 
-from mdo.aircraft import Aircraft, Fuselage, RitzOptions
-from mdo.laminate import Layer, ThicknessField
-from mdo.materials import Material
-from mdo.model import build_structural_model
-from mdo.modes import AnalysisError, free_vibration
-from mdo.planform import Planform
+from mdo.structure.aircraft import Aircraft, Fuselage, RitzOptions
+from mdo.structure.laminate import Layer, ThicknessField
+from mdo.structure.materials import Material
+from mdo.structure.model import build_structural_model
+from mdo.structure.modes import AnalysisError, free_vibration
+from mdo.structure.planform import Planform
 from mdo.units import UNIT_SYSTEMS
 
 REFERENCE = np.array([3.4710, 8.5063, 21.284, 27.199, 30.955])

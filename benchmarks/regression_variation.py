@@ -1,6 +1,6 @@
 """Run-to-run and BLAS-thread variation of the shipped optimizations (regression tolerances).
 
-For each shipped problem with a [design] section, runs ``mdo.regression.run_problem`` with
+For each shipped problem with a [design] section, runs ``mdo.studies.regression.run_problem`` with
 one BLAS thread, again with one, and with two, and prints the largest relative change of the
 optimum's flutter q, weight and frequencies, and of the design (in units of each variable's
 scale). docs/regression.md sets the tolerances of the references from these numbers.
@@ -16,7 +16,7 @@ from typing import Any
 
 from threadpoolctl import threadpool_limits
 
-from mdo.regression import run_problem
+from mdo.studies.regression import run_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,15 +8,24 @@ The public API (``mdo.api``; docs/examples/ has runnable scripts)::
     mdo.run_optimization(path, overrides)   -> Optimum  (.status, .q_flutter, .weight, .design)
     mdo.run_tradeoff(path, out_dir, budgets=... | q_required=...) -> TradeoffResult
 
-(``mdo.modes``, ``mdo.flutter``, ``mdo.optimize`` and ``mdo.tradeoff`` are the modules.)
+The modules are grouped by concept: ``mdo.structure`` (the plate model and free
+vibration), ``mdo.aeroelastic`` (aerodynamics, flutter, atmosphere, envelope),
+``mdo.optimization`` (sensitivities, design space, convex subproblems, the NLP) and
+``mdo.studies`` (sweeps, trade-offs, regression, the FE cross-check).
 
 Every result has ``to_dict()``, the record the command line writes as JSON.
 
 The package is layered; imports run one way, from the command line down to the
 physics::
 
-    cli -> api -> studies / plots / tradeoff -> run -> optimize -> flutter / modes
-        -> model -> assembly -> basis, quadrature, laminate -> materials, planform, units
+    cli -> api -> studies.{sweeps, tradeoff, regression, fecheck} / plots
+        -> run -> optimization.{allocation, optimize, convex, sensitivities, design}
+        -> aeroelastic.envelope -> problem, refinement -> aeroelastic.flutter
+        -> structure.{modes, model} -> aeroelastic.aerodynamics
+        -> structure.{assembly, basis, levels, quadrature, laminate, materials,
+           planform, aircraft} -> backend, units
+
+(module by module: the subpackages group concepts, the arrows are the imports).
 
 The names above are looked up in ``mdo.api`` on first use (PEP 562), so
 ``import mdo`` loads nothing else and no module imports this package's names.

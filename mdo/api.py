@@ -27,17 +27,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mdo.modes import Modes
 from mdo.problem import Problem, ProblemError, load_problem
 from mdo.refinement import Estimate, refined_flutter, refined_modes
+from mdo.structure.modes import Modes
 from mdo.threads import single_blas_thread
 
 if TYPE_CHECKING:
-    from mdo.flutter import FlutterResult
-    from mdo.model import StructuralModel
-    from mdo.optimize import OptimizationResult
+    from mdo.aeroelastic.flutter import FlutterResult
+    from mdo.optimization.optimize import OptimizationResult
     from mdo.run import Job
-    from mdo.tradeoff import TradeoffResult
+    from mdo.structure.model import StructuralModel
+    from mdo.studies.tradeoff import TradeoffResult
 
 
 def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Problem:
@@ -193,7 +193,7 @@ def run_optimization(
 
     ``verbose=True`` prints the solver's log (Ipopt's ``print_level`` from the file).
     """
-    from mdo.optimize import optimize_converged
+    from mdo.optimization.optimize import optimize_converged
     from mdo.run import prepare
 
     quiet = {} if verbose else {"design.ipopt.print_level": 0}
@@ -218,8 +218,8 @@ def run_tradeoff(
     and reused by the next call with the same inputs (``mdo tradeoff`` resumes the
     same way). Exactly one of ``budgets`` and ``q_required`` is given.
     """
-    from mdo import tradeoff as tr
     from mdo.run import prepare
+    from mdo.studies import tradeoff as tr
 
     if (budgets is None) == (q_required is None):
         raise ValueError("give exactly one of budgets and q_required")

@@ -17,15 +17,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mdo import __version__
-from mdo.basis import BASES
 from mdo.files import OutputError, check_output_dir, claim_output_dir
-from mdo.modes import AnalysisError
 from mdo.problem import ProblemError, load_problem
+from mdo.structure.basis import BASES
+from mdo.structure.modes import AnalysisError
 from mdo.threads import single_blas_thread
 
 if TYPE_CHECKING:  # the commands import what they use: `mdo modes` loads no optimizer
+    from mdo.aeroelastic.envelope import MachPoint
     from mdo.api import FlutterAnalysis
-    from mdo.envelope import MachPoint
     from mdo.problem import Problem
     from mdo.run import Job
 
@@ -202,7 +202,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
 def cmd_convergence(args: argparse.Namespace) -> int:
     """Convergence of the first elastic frequencies with n."""
     from mdo.plots import plot_convergence
-    from mdo.studies import convergence_study, convergence_table
+    from mdo.studies.sweeps import convergence_study, convergence_table
 
     terms = parse_terms(args.terms)
     bases = BASES if args.basis == "both" else (args.basis,)
@@ -309,7 +309,7 @@ def cmd_flutter(args: argparse.Namespace) -> int:
 
 def _envelope_altitude(point: MachPoint) -> str:
     """h_F, or where the matched point lies beyond the band ('< 0', '> 60000')."""
-    from mdo.envelope import EVERYWHERE, NO_FLUTTER
+    from mdo.aeroelastic.envelope import EVERYWHERE, NO_FLUTTER
 
     prefix = {NO_FLUTTER: "< ", EVERYWHERE: "> "}.get(point.status, "")
     return f"{prefix}{point.altitude:.0f}"
@@ -317,7 +317,7 @@ def _envelope_altitude(point: MachPoint) -> str:
 
 def cmd_envelope(args: argparse.Namespace) -> int:
     """Matched-point flutter over the file's [envelope]; 4 when a Mach number lacks margin."""
-    from mdo.envelope import analyse_envelope
+    from mdo.aeroelastic.envelope import analyse_envelope
     from mdo.files import write_atomic
 
     problem = _load(args.file, _overrides(args))
@@ -401,8 +401,8 @@ def parse_meshes(text: str) -> list[int]:
 
 def cmd_check(args: argparse.Namespace) -> int:
     """Ritz against an independent finite-element model (pyfe3d), side by side."""
-    from mdo.fecheck import FELibraryMissing, fe_check, fe_check_table
     from mdo.refinement import refined_flutter, refined_modes
+    from mdo.studies.fecheck import FELibraryMissing, fe_check, fe_check_table
 
     problem = _load(args.file, _overrides(args))
     modes = refined_modes(problem.aircraft)
@@ -474,9 +474,9 @@ def _linspace(a: float, b: float, n: int) -> list[float]:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run one scalar input through modes and flutter."""
-    from mdo import tradeoff as tr
     from mdo.plots import plot_sweep
-    from mdo.studies import parameter_sweep, sweep_table
+    from mdo.studies import tradeoff as tr
+    from mdo.studies.sweeps import parameter_sweep, sweep_table
 
     key, values = parse_setting_range(args.set)
     base = _load(args.file, _overrides(args))
@@ -505,7 +505,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Optimize a problem file and write results/NAME/."""
-    from mdo.optimize import optimize_converged
+    from mdo.optimization.optimize import optimize_converged
     from mdo.run import report, write_results
 
     job = _prepare(args.file, _overrides(args))
@@ -529,7 +529,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_allocate(args: argparse.Namespace) -> int:
     """Where the next unit of weight should go: the budget-allocation LP at the start design."""
-    from mdo.allocation import weight_allocation
+    from mdo.optimization.allocation import weight_allocation
     from mdo.plots import plot_thickness_maps
 
     job = _prepare(args.file, _overrides(args))
@@ -578,7 +578,7 @@ def cmd_allocate(args: argparse.Namespace) -> int:
 
 def cmd_regress(args: argparse.Namespace) -> int:
     """Re-run shipped optimizations and compare with the committed references."""
-    from mdo.regression import (
+    from mdo.studies.regression import (
         compare,
         compare_analysis,
         format_table,
@@ -627,7 +627,7 @@ def cmd_regress(args: argparse.Namespace) -> int:
 
 def cmd_tradeoff(args: argparse.Namespace) -> int:
     """Weight-vs-flutter trade-off: one optimization per budget (or required q)."""
-    from mdo import tradeoff as tr
+    from mdo.studies import tradeoff as tr
 
     flag, text = ("--budgets", args.budgets) if args.budgets else ("--q-required", args.q_required)
     try:

@@ -11,11 +11,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from mdo.aircraft import lambda_a_per_q
-from mdo.atmosphere import ALTITUDE_UNITS, speed_unit
-from mdo.basis import trial_space
-from mdo.design import DesignSpace
-from mdo.envelope import (
+from mdo.aeroelastic.atmosphere import ALTITUDE_UNITS, speed_unit
+from mdo.aeroelastic.envelope import (
     EVERYWHERE,
     MATCHED,
     NO_FLUTTER,
@@ -23,10 +20,13 @@ from mdo.envelope import (
     constant_q_mach,
     eas_q,
 )
+from mdo.aeroelastic.flutter import FlutterResult
 from mdo.files import write_atomic
-from mdo.flutter import FlutterResult
-from mdo.model import StructuralModel
-from mdo.modes import Modes
+from mdo.optimization.design import DesignSpace
+from mdo.structure.aircraft import lambda_a_per_q
+from mdo.structure.basis import trial_space
+from mdo.structure.model import StructuralModel
+from mdo.structure.modes import Modes
 
 
 def mode_shape_grid(

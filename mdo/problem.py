@@ -28,15 +28,15 @@ from pydantic import (
     model_validator,
 )
 
-from mdo import levels
-from mdo.aerodynamics import Flight
-from mdo.aircraft import Aircraft, Fuselage, RitzOptions, lambda_a_per_q
-from mdo.atmosphere import ALTITUDE_RANGE, ALTITUDE_UNITS, SPEED_UNITS, speed_unit
-from mdo.basis import BASES
-from mdo.laminate import Layer, ThicknessField, plane_control_values
-from mdo.levels import QCF_MAX_TERMS
-from mdo.materials import Material
-from mdo.planform import Planform
+from mdo.aeroelastic.aerodynamics import Flight
+from mdo.aeroelastic.atmosphere import ALTITUDE_RANGE, ALTITUDE_UNITS, SPEED_UNITS, speed_unit
+from mdo.structure import levels
+from mdo.structure.aircraft import Aircraft, Fuselage, RitzOptions, lambda_a_per_q
+from mdo.structure.basis import BASES
+from mdo.structure.laminate import Layer, ThicknessField, plane_control_values
+from mdo.structure.levels import QCF_MAX_TERMS
+from mdo.structure.materials import Material
+from mdo.structure.planform import Planform
 from mdo.units import UNIT_SYSTEMS
 
 #: Level an ``auto`` file starts from (the coarser ones are pre-asymptotic).

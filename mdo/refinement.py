@@ -1,6 +1,6 @@
 """Discretisation error estimates and automatic level selection (``terms = "auto"``).
 
-The levels of a basis nest (``mdo.levels``), so a quantity f (a natural
+The levels of a basis nest (``mdo.structure.levels``), so a quantity f (a natural
 frequency, the flutter q) computed on levels with N_0 < N_1 < ... w functions
 converges as a sequence. Ritz solutions of plates with re-entrant stress
 fields (the clamped-free root corners, the shear layers along free edges)
@@ -41,14 +41,14 @@ from typing import TYPE_CHECKING, Generic, TypeVar
 
 import numpy as np
 
-from mdo import levels
-from mdo.aerodynamics import Flight
-from mdo.aircraft import Aircraft, RitzOptions
-from mdo.model import StructuralModel, build_structural_model
-from mdo.modes import AnalysisError, Modes, free_vibration
+from mdo.aeroelastic.aerodynamics import Flight
+from mdo.structure import levels
+from mdo.structure.aircraft import Aircraft, RitzOptions
+from mdo.structure.model import StructuralModel, build_structural_model
+from mdo.structure.modes import AnalysisError, Modes, free_vibration
 
 if TYPE_CHECKING:  # the flutter search (and SciPy's optimizers) load only for flutter
-    from mdo.flutter import FlutterResult
+    from mdo.aeroelastic.flutter import FlutterResult
 
 #: Lowest fitted convergence exponent a (in the number of w functions).
 A_MIN = 0.5
@@ -316,6 +316,6 @@ def refined_flutter(
     aircraft: Aircraft, flight: Flight, q_max: float | None = None
 ) -> Refined[FlutterResult]:
     """Flutter search with the error of the flutter (or divergence) q estimated."""
-    from mdo.flutter import analyse_flutter
+    from mdo.aeroelastic.flutter import analyse_flutter
 
     return refine(aircraft, flight, lambda m: analyse_flutter(m, q_max=q_max), flutter_q)

@@ -18,21 +18,21 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from mdo.aircraft import lambda_a_per_q
-from mdo.convex import BudgetError, check_budget
-from mdo.design import (
+from mdo.files import replace_folder
+from mdo.optimization.convex import BudgetError, check_budget
+from mdo.optimization.design import (
     DesignSpace,
     VariableGroup,
     design_space,
     laminate_weight_vector,
     prepare_aircraft,
 )
-from mdo.files import replace_folder
-from mdo.model import StructuralModel, build_structural_model
-from mdo.optimize import OptimizationResult, OptimizationSpec
+from mdo.optimization.optimize import OptimizationResult, OptimizationSpec
 from mdo.plots import plot_flutter, plot_history, plot_thickness_maps
 from mdo.problem import Problem, ProblemError, load_problem
 from mdo.refinement import refined_flutter
+from mdo.structure.aircraft import lambda_a_per_q
+from mdo.structure.model import StructuralModel, build_structural_model
 
 
 @dataclass(frozen=True)

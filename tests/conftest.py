@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from mdo.aircraft import Aircraft, Fuselage, RitzOptions
-from mdo.laminate import Layer, ThicknessField
-from mdo.materials import Material
-from mdo.planform import Planform
+from mdo.structure.aircraft import Aircraft, Fuselage, RitzOptions
+from mdo.structure.laminate import Layer, ThicknessField
+from mdo.structure.materials import Material
+from mdo.structure.planform import Planform
 from mdo.units import UNIT_SYSTEMS
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS
 
-from mdo.basis import trial_space
-from mdo.model import build_structural_model
 from mdo.problem import load_problem
+from mdo.structure.basis import trial_space
+from mdo.structure.model import build_structural_model
 
 CASES = {
     "an1_free": ("an1.toml", {}),

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from conftest import COARSE, PROBLEMS
 
-from mdo.convex import (
+from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.optimization.convex import (
     BudgetError,
     allocate,
     minimum_weight,
@@ -14,9 +15,8 @@ from mdo.convex import (
     trust_region_lp,
     weight_coefficients,
 )
-from mdo.design import laminate_weight_vector
-from mdo.flutter import analyse_flutter
-from mdo.optimize import flutter_gradient, optimize
+from mdo.optimization.design import laminate_weight_vector
+from mdo.optimization.optimize import flutter_gradient, optimize
 from mdo.problem import ProblemError
 from mdo.run import prepare
 

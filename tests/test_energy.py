@@ -1,8 +1,8 @@
 """Independent checks of the assembled M, K and K_c against the energies of the paper.
 
 The references below are direct quadratures of the kinetic energy, Eq. (3), and
-of the strain energy, Eq. (11), written here without ``mdo.assembly``,
-``mdo.laminate``, ``mdo.materials`` or ``mdo.quadrature``:
+of the strain energy, Eq. (11), written here without ``mdo.structure.assembly``,
+``mdo.structure.laminate``, ``mdo.structure.materials`` or ``mdo.structure.quadrature``:
 
 * own Gauss rule on the unit square, mapped to the trapezoid with formulas
   written here (x = LE(y) + xi c(y), dx dy = s c(y) dxi deta);
@@ -12,7 +12,7 @@ of the strain energy, Eq. (11), written here without ``mdo.assembly``,
 * Eq. (11) literally: layers j = -k..k of both halves, with the
   (1/3)(z_j^3 - z_{j-1}^3) bending and (z_j - z_{j-1}) shear factors.
 
-Only the trial functions come from ``mdo.basis`` (``evaluate_basis`` for the
+Only the trial functions come from ``mdo.structure.basis`` (``evaluate_basis`` for the
 legendre and qcf bases; for the tensor basis the values of w, psi_x, psi_y from
 ``trial_space``, with the rotation derivatives taken here by central
 differences in physical coordinates, so its analytic second derivatives of w and
@@ -28,12 +28,12 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS
 
-from mdo.aircraft import Aircraft
-from mdo.basis import evaluate_basis, trial_space
-from mdo.materials import Material
-from mdo.model import build_structural_model
-from mdo.planform import Planform
 from mdo.problem import load_problem
+from mdo.structure.aircraft import Aircraft
+from mdo.structure.basis import evaluate_basis, trial_space
+from mdo.structure.materials import Material
+from mdo.structure.model import build_structural_model
+from mdo.structure.planform import Planform
 
 #: Gauss order of both the model and the independent quadrature.
 ORDER = 30
@@ -344,7 +344,7 @@ def reference(aircraft: Aircraft, p: np.ndarray, order: int = ORDER) -> Referenc
     aircraft : Aircraft
         The model input.
     p : np.ndarray
-        Design parameters (layout of ``mdo.model``).
+        Design parameters (layout of ``mdo.structure.model``).
     order : int
         Gauss points per direction.
 

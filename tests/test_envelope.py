@@ -17,10 +17,9 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS
 
-from mdo import atmosphere as atm
-from mdo.aerodynamics import Flight
-from mdo.cli import EXIT_INPUT, EXIT_NOT_CONVERGED, main
-from mdo.envelope import (
+from mdo.aeroelastic import atmosphere as atm
+from mdo.aeroelastic.aerodynamics import Flight
+from mdo.aeroelastic.envelope import (
     EVERYWHERE,
     MATCHED,
     NO_FLUTTER,
@@ -32,9 +31,10 @@ from mdo.envelope import (
     eas_limit,
     eas_q,
 )
-from mdo.flutter import analyse_flutter
-from mdo.model import build_structural_model
+from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.cli import EXIT_INPUT, EXIT_NOT_CONVERGED, main
 from mdo.problem import Problem, ProblemError, load_problem
+from mdo.structure.model import build_structural_model
 from mdo.units import UNIT_SYSTEMS
 
 SHIPPED = PROBLEMS / "or1_envelope.toml"

@@ -1,4 +1,4 @@
-"""The exchange method of the damping constraint (``mdo.optimize.missed_levels``,
+"""The exchange method of the damping constraint (``mdo.optimization.optimize.missed_levels``,
 ``optimize``'s rounds): a crossing between two grid levels found by the verification
 becomes a constrained level, so the NLP cannot step over it."""
 
@@ -8,8 +8,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from mdo.flutter import Crossing
-from mdo.optimize import EXCHANGE_CLUSTER, OptimizationSpec, missed_levels
+from mdo.aeroelastic.flutter import Crossing
+from mdo.optimization.optimize import EXCHANGE_CLUSTER, OptimizationSpec, missed_levels
 
 
 def _candidate(status: str, reason: str, beta: float, crossings: list[tuple[float, str]]):
@@ -73,7 +73,7 @@ def an1_1100():
 
 
 def test_the_an1_1100_lbf_point_converges_after_an_exchange(an1_1100) -> None:
-    from mdo.optimize import optimize
+    from mdo.optimization.optimize import optimize
 
     job, spec = an1_1100
     res = optimize(job.model, job.space, spec)
@@ -85,7 +85,7 @@ def test_the_an1_1100_lbf_point_converges_after_an_exchange(an1_1100) -> None:
 
 
 def test_without_the_exchange_the_same_point_fails_verification(an1_1100, monkeypatch) -> None:
-    from mdo import optimize as mo
+    from mdo.optimization import optimize as mo
 
     job, spec = an1_1100
     monkeypatch.setattr(mo, "MAX_EXCHANGES", 0)

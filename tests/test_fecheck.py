@@ -1,4 +1,4 @@
-"""Finite-element cross-check (mdo.fecheck, pyfe3d) against theory and the Ritz model."""
+"""Finite-element cross-check (mdo.studies.fecheck, pyfe3d) against theory and the Ritz model."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pytest
 
 pytest.importorskip("pyfe3d")
 
-from mdo import fecheck  # noqa: E402
+from mdo.studies import fecheck  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
@@ -57,10 +57,10 @@ material = "AL"
 
 def ritz(path: Path, terms: int) -> tuple[np.ndarray, float | None, float | None]:
     """Ritz elastic frequencies [Hz], flutter q and flutter frequency at n = terms."""
-    from mdo.flutter import analyse_flutter
-    from mdo.model import build_structural_model
-    from mdo.modes import free_vibration
+    from mdo.aeroelastic.flutter import analyse_flutter
     from mdo.problem import load_problem
+    from mdo.structure.model import build_structural_model
+    from mdo.structure.modes import free_vibration
 
     prob = load_problem(path, {"ritz.terms": terms})
     model = build_structural_model(prob.aircraft, prob.flight)

@@ -11,10 +11,17 @@ import scipy.linalg
 import scipy.optimize
 from conftest import PROBLEMS
 
-from mdo.flutter import Aeroelastic, aeroelastic, analyse_flutter, flutter_search, grid, track
-from mdo.model import build_structural_model
-from mdo.modes import free_vibration
+from mdo.aeroelastic.flutter import (
+    Aeroelastic,
+    aeroelastic,
+    analyse_flutter,
+    flutter_search,
+    grid,
+    track,
+)
 from mdo.problem import load_problem
+from mdo.structure.model import build_structural_model
+from mdo.structure.modes import free_vibration
 
 U = 1.0
 

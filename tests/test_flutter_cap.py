@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from mdo.optimize import optimize
+from mdo.optimization.optimize import optimize
 from mdo.problem import ProblemError
 from mdo.run import prepare
 

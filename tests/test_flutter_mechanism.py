@@ -17,7 +17,7 @@ import scipy.linalg
 import scipy.optimize
 from conftest import PROBLEMS
 
-from mdo.flutter import (
+from mdo.aeroelastic.flutter import (
     BODY_FREEDOM_PARTICIPATION,
     Aeroelastic,
     FlutterResult,
@@ -30,8 +30,8 @@ from mdo.flutter import (
     is_rigid,
     mechanism,
 )
-from mdo.model import build_structural_model
 from mdo.problem import load_problem
+from mdo.structure.model import build_structural_model
 
 TERMS = {"ritz.terms": 24}
 

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from mdo.basis import evaluate_basis, families, selection_order
-from mdo.laminate import ThicknessField, bernstein_1d, plane_control_values
-from mdo.planform import Planform
-from mdo.quadrature import trapezoid_quadrature
+from mdo.structure.basis import evaluate_basis, families, selection_order
+from mdo.structure.laminate import ThicknessField, bernstein_1d, plane_control_values
+from mdo.structure.planform import Planform
+from mdo.structure.quadrature import trapezoid_quadrature
 
 TABLE_1 = [  # rows k = 1..7, columns l = 1..7 (Table 1 of the paper)
     [1, 3, 6, 10, 15, 21, 28],

@@ -102,7 +102,7 @@ def states() -> dict[str, dict[str, Any]]:
 
 
 def test_every_module_is_imported() -> None:
-    assert {"mdo.cli", "mdo.plots", "mdo.run", "mdo.tradeoff"} <= set(MODULES)
+    assert {"mdo.cli", "mdo.plots", "mdo.run", "mdo.studies.tradeoff"} <= set(MODULES)
 
 
 def test_the_probe_records_every_check(states: dict[str, dict[str, Any]]) -> None:

@@ -1,4 +1,5 @@
-"""The tensor trial space and its nested levels (mdo.basis.tensor_space, mdo.levels).
+"""The tensor trial space and its nested levels (``mdo.structure.basis.tensor_space``,
+``mdo.structure.levels``).
 
 Properties checked: the strains of the space are the derivatives of its fields
 (central differences in physical coordinates, edge-layer functions included),
@@ -16,12 +17,12 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS, isotropic, plate
 
-from mdo import levels
-from mdo.aircraft import Aircraft
-from mdo.basis import trial_space
-from mdo.model import build_structural_model
-from mdo.modes import free_vibration
 from mdo.problem import load_problem
+from mdo.structure import levels
+from mdo.structure.aircraft import Aircraft
+from mdo.structure.basis import trial_space
+from mdo.structure.model import build_structural_model
+from mdo.structure.modes import free_vibration
 
 #: Converged thin-plate (Kirchhoff) cantilever square, omega a^2 sqrt(rho h / D)
 #: (the values of benchmarks/plate_checks.py, docs/verification.md).

@@ -1,7 +1,7 @@
 """Independent checks of the lamina stiffnesses, Eqs. (5)-(8) of Meirovitch & Seitz.
 
 The reference values are built here from first principles and never from
-``mdo.materials``:
+``mdo.structure.materials``:
 
 * Q of Eq. (6) is written out from the engineering constants, and checked
   against the inverse of the (symmetric) compliance matrix;
@@ -21,7 +21,7 @@ import math
 import numpy as np
 import pytest
 
-from mdo.materials import Material, transformed_stiffness
+from mdo.structure.materials import Material, transformed_stiffness
 
 #: Graphite epoxy, Table 3 (psi; weight density lb/in^3 divided by g in in/s^2).
 GE = Material("GE", 2.1e7, 1.7e6, 0.21, 6.5e5, 6.5e5, 6.5e5, 0.054 / 386.088)
@@ -95,7 +95,7 @@ def t_matrix_eq8a(theta: float) -> np.ndarray:
 
 
 def qbar_matrix(mat: Material, theta: float) -> np.ndarray:
-    """Qbar of ``mdo.materials.transformed_stiffness`` as a symmetric 5x5 matrix.
+    """Qbar of ``mdo.structure.materials.transformed_stiffness`` as a symmetric 5x5 matrix.
 
     Parameters
     ----------

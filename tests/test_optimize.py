@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 from conftest import COARSE, PROBLEMS
 
-from mdo.design import elevate, laminate_weight_vector
-from mdo.flutter import analyse_flutter
-from mdo.model import build_structural_model
-from mdo.optimize import flutter_gradient, optimize, optimize_converged
+from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.optimization.design import elevate, laminate_weight_vector
+from mdo.optimization.optimize import flutter_gradient, optimize, optimize_converged
+from mdo.optimization.sensitivities import DampingCallback, DampingSpec, damping_values
 from mdo.problem import ProblemError
 from mdo.refinement import finer
 from mdo.run import prepare
-from mdo.sensitivities import DampingCallback, DampingSpec, damping_values
+from mdo.structure.model import build_structural_model
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +113,7 @@ def test_degree_elevation_keeps_the_field() -> None:
     rng = np.random.default_rng(4)
     c = rng.uniform(0.1, 1.0, (2, 2))
     e = elevate(c, 3, 2)
-    from mdo.laminate import ThicknessField
+    from mdo.structure.laminate import ThicknessField
 
     u, v = rng.uniform(0, 1, 30), rng.uniform(0, 1, 30)
     np.testing.assert_allclose(
@@ -188,9 +188,9 @@ def test_min_weight_meets_the_required_flutter_q_with_less_weight() -> None:
 
 
 def test_frequency_jacobian_matches_central_differences() -> None:
-    from mdo.model import build_structural_model
+    from mdo.optimization.sensitivities import elastic_frequencies
     from mdo.problem import load_problem
-    from mdo.sensitivities import elastic_frequencies
+    from mdo.structure.model import build_structural_model
 
     pr = load_problem(PROBLEMS / "or1.toml")
     mats = build_structural_model(pr.aircraft).evaluate()
@@ -211,7 +211,7 @@ def test_frequency_jacobian_matches_central_differences() -> None:
 
 
 def test_frequency_separation_constraint_is_met_and_active() -> None:
-    from mdo.sensitivities import elastic_frequencies
+    from mdo.optimization.sensitivities import elastic_frequencies
 
     job = prepare(
         PROBLEMS / "or1_tailoring.toml",

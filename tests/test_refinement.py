@@ -3,7 +3,7 @@
 The references are converged solutions that share no code with the Ritz model:
 the Bardell-function Ritz code ``panels`` at m = n = 30 (tests/data/peer_references.json,
 written by benchmarks/bench_peer.py) and the pyfe3d Mindlin finite-element model of
-mdo/fecheck.py on fine meshes with Richardson extrapolation
+mdo/studies/fecheck.py on fine meshes with Richardson extrapolation
 (tests/data/fe_references.json, written by benchmarks/fe_references.py). For every
 case class the default analysis (``terms = "auto"``, tolerance 0.2 %) must be within
 0.3 % on the first six elastic frequencies and 0.5 % on the first instability q, and

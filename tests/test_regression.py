@@ -12,9 +12,9 @@ from threadpoolctl import threadpool_limits
 
 from mdo import run as run_module
 from mdo.cli import EXIT_REGRESSION, main
-from mdo.optimize import optimize
-from mdo.regression import run_problem
+from mdo.optimization.optimize import optimize
 from mdo.run import prepare, write_results
+from mdo.studies.regression import run_problem
 
 
 def test_committed_references_still_hold(capsys, monkeypatch) -> None:
@@ -116,9 +116,9 @@ def test_interrupted_write_keeps_the_previous_results(tmp_path, monkeypatch) -> 
 
 
 def test_numerical_failures_are_caught_and_reported() -> None:
-    from mdo.flutter import Aeroelastic, solve_roots
-    from mdo.modes import AnalysisError, generalized_eigh
-    from mdo.sensitivities import DampingCallback, DampingSpec
+    from mdo.aeroelastic.flutter import Aeroelastic, solve_roots
+    from mdo.optimization.sensitivities import DampingCallback, DampingSpec
+    from mdo.structure.modes import AnalysisError, generalized_eigh
 
     bad = np.eye(3)
     bad[1, 1] = np.nan

@@ -121,7 +121,7 @@ def test_q_required_met_at_minimum_gauge_returns_that_design(tmp_path) -> None:
     minimum-gauge design, verified, with a note (not an infeasible NLP)."""
     from conftest import COARSE
 
-    from mdo.optimize import optimize
+    from mdo.optimization.optimize import optimize
     from mdo.run import prepare
 
     job = prepare(PROBLEMS / "or1_min_weight.toml", {**COARSE, "design.q_required": 1.0})
@@ -157,7 +157,7 @@ def test_negative_radius_is_a_usage_error(capsys) -> None:
 def test_an_incomplete_point_file_is_recomputed(tmp_path) -> None:
     import json
 
-    from mdo.tradeoff import POINT_KEYS, read_point
+    from mdo.studies.tradeoff import POINT_KEYS, read_point
 
     record = {k: None for k in POINT_KEYS}
     path = tmp_path / "point_000.json"

@@ -10,10 +10,10 @@ import pytest
 import scipy.linalg
 from conftest import PROBLEMS, isotropic, plate
 
-from mdo.aircraft import Fuselage
-from mdo.model import build_structural_model
-from mdo.modes import free_vibration
 from mdo.problem import load_problem
+from mdo.structure.aircraft import Fuselage
+from mdo.structure.model import build_structural_model
+from mdo.structure.modes import free_vibration
 
 
 @pytest.fixture(scope="module")
@@ -190,9 +190,9 @@ def test_sum_factorised_assembly_equals_the_dense_one(name: str) -> None:
     """The sum-factorised integrals (numbers on the tensor Gauss rule) against the dense
     Gauss sums B_a^T diag(c) B_b of the same strains (the CasADi path), real and complex
     (complex step), on spaces with edge layers, a swept tapered planform and a strip."""
-    from mdo.assembly import elastic_stiffness, factored, mass_matrix
-    from mdo.laminate import fibre_angle_from_x, mass_per_area, stiffness_fields
-    from mdo.model import layer_thicknesses
+    from mdo.structure.assembly import elastic_stiffness, factored, mass_matrix
+    from mdo.structure.laminate import fibre_angle_from_x, mass_per_area, stiffness_fields
+    from mdo.structure.model import layer_thicknesses
 
     ac = load_problem(PROBLEMS / f"{name}.toml", {"ritz.terms": 60}).aircraft
     model = build_structural_model(ac)

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from conftest import COARSE, PROBLEMS, ROOT
 
-import mdo.tradeoff as tr
+import mdo.studies.tradeoff as tr
 from mdo.cli import main
 
 
@@ -58,7 +58,8 @@ def serial(serial_dir: Path) -> tr.TradeoffResult:
 
 @pytest.fixture
 def count_optimize(monkeypatch: pytest.MonkeyPatch) -> list[float]:
-    """Every ``optimize_converged`` call of ``mdo.tradeoff`` appends its weight budget here."""
+    """Every ``optimize_converged`` call of ``mdo.studies.tradeoff`` appends its weight budget
+    here."""
     calls: list[float] = []
     real = tr.optimize_converged
 
@@ -107,7 +108,7 @@ def test_killed_study_resumes_and_recomputes_only_the_missing_points(
 ) -> None:
     points = tmp_path / tr.POINTS_DIR
     script = (
-        "import mdo.tradeoff as tr; from pathlib import Path; "
+        "import mdo.studies.tradeoff as tr; from pathlib import Path; "
         f"s = tr.make_study({str(FILE)!r}, 'max-flutter', {BUDGETS!r}, {QUIET!r}, chains=2); "
         f"tr.run_tradeoff(s, Path({str(tmp_path)!r}), progress=False)"
     )

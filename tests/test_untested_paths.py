@@ -2,7 +2,7 @@
 line, a whole successful ``mdo run`` (its files and its report, including the
 projected-start line that was once written twice), the ``min_first_hz``
 constraint, the flutter-q gradient with respect to a ply angle and the cap of
-the NLP's flutter bound (``mdo.optimize.BETA_CAP``).
+the NLP's flutter bound (``mdo.optimization.optimize.BETA_CAP``).
 
 Every problem runs at the fixed coarse level of ``conftest.COARSE``; ``mdo run``
 has no ``--set``, so the command-line tests run a copy of a shipped file with
@@ -21,11 +21,11 @@ import pytest
 from conftest import COARSE, PROBLEMS
 
 import mdo.cli as cli
-import mdo.optimize as mo
+import mdo.optimization.optimize as mo
+from mdo.aeroelastic.flutter import analyse_flutter
 from mdo.files import MARKER, stale_temporaries
-from mdo.flutter import analyse_flutter
+from mdo.optimization.sensitivities import elastic_frequencies
 from mdo.run import Job, prepare, report
-from mdo.sensitivities import elastic_frequencies
 
 QUIET = {**COARSE, "design.ipopt.print_level": 0}
 

@@ -27,10 +27,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mdo.aircraft import RitzOptions
-from mdo.basis import EdgeLayers
-from mdo.laminate import Layer, fibre_angle_from_x, stiffness_fields
-from mdo.planform import Planform
+from mdo.structure.aircraft import RitzOptions
+from mdo.structure.basis import EdgeLayers
+from mdo.structure.laminate import Layer, fibre_angle_from_x, stiffness_fields
+from mdo.structure.planform import Planform
 
 #: Base degrees d of the tensor levels.
 TENSOR_DEGREES = (4, 5, 6, 7, 8, 10, 12, 14, 17, 20, 24)

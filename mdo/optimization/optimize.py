@@ -23,13 +23,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from mdo.convex import Projection, minimum_gauge_design, project, scp
-from mdo.design import DesignSpace, laminate_weight_vector
-from mdo.flutter import FlutterResult, analyse_flutter
-from mdo.model import StructuralModel, build_structural_model
-from mdo.modes import AnalysisError
-from mdo.refinement import finer
-from mdo.sensitivities import (
+from mdo.aeroelastic.flutter import FlutterResult, analyse_flutter
+from mdo.optimization.convex import Projection, minimum_gauge_design, project, scp
+from mdo.optimization.design import DesignSpace, laminate_weight_vector
+from mdo.optimization.sensitivities import (
     DampingSpec,
     DesignDamping,
     DesignDampingCallback,
@@ -38,6 +35,9 @@ from mdo.sensitivities import (
     elastic_frequencies,
     root_gradient,
 )
+from mdo.refinement import finer
+from mdo.structure.model import StructuralModel, build_structural_model
+from mdo.structure.modes import AnalysisError
 
 #: Relative agreement required between the NLP's beta and the verification sweep.
 VERIFY_RTOL = 1e-4
@@ -76,7 +76,7 @@ class OptimizationSpec:
     ipopt : dict
         Extra Ipopt options.
     solver : str
-        ``"ipopt"`` or ``"scp"`` (sequential convex programming, ``mdo.convex``).
+        ``"ipopt"`` or ``"scp"`` (sequential convex programming, ``mdo.optimization.convex``).
     min_first_hz, min_separation_hz : float or None
         Optional frequency constraints: first elastic frequency >= min_first_hz,
         second minus first >= min_separation_hz [Hz] (Ipopt only).
@@ -566,7 +566,7 @@ def optimize_converged(
 def _optimize_scp(
     model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start
 ) -> OptimizationResult:
-    """The same problem with sequential convex programming (``mdo.convex.scp``)."""
+    """The same problem with sequential convex programming (``mdo.optimization.convex.scp``)."""
     res = scp(
         model,
         space,

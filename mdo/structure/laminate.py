@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from mdo.materials import Material, transformed_stiffness
-from mdo.planform import Planform
+from mdo.structure.materials import Material, transformed_stiffness
+from mdo.structure.planform import Planform
 
 #: Keys of the bending (D) and transverse-shear (A) stiffness fields of Eq. (12).
 D_KEYS = ("11", "12", "22", "16", "26", "66")

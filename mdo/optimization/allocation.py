@@ -13,12 +13,12 @@ from typing import Any
 
 import numpy as np
 
-from mdo.convex import Allocation, allocate, weight_coefficients
-from mdo.design import laminate_weight_vector
-from mdo.flutter import analyse_flutter
-from mdo.modes import AnalysisError
-from mdo.optimize import flutter_gradient
+from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.optimization.convex import Allocation, allocate, weight_coefficients
+from mdo.optimization.design import laminate_weight_vector
+from mdo.optimization.optimize import flutter_gradient
 from mdo.run import Job
+from mdo.structure.modes import AnalysisError
 
 #: Extra weight allocated by default, as a fraction of the designed layers' weight.
 DEFAULT_EXTRA = 0.01

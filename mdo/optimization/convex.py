@@ -21,10 +21,10 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
-from mdo.design import DesignSpace
-from mdo.model import StructuralModel
-from mdo.modes import AnalysisError
-from mdo.sensitivities import DampingSpec, DesignDamping
+from mdo.optimization.design import DesignSpace
+from mdo.optimization.sensitivities import DampingSpec, DesignDamping
+from mdo.structure.model import StructuralModel
+from mdo.structure.modes import AnalysisError
 
 #: Solver for the QP of the projection and the LPs.
 QP_SOLVER = cp.CLARABEL

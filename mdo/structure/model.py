@@ -17,12 +17,12 @@ import casadi as ca
 import numpy as np
 
 from mdo import backend as bk
-from mdo.aerodynamics import Flight, aerodynamic_matrices, piston_coefficient
-from mdo.aircraft import Aircraft
-from mdo.assembly import condense, elastic_stiffness, embed_rigid, mass_matrix
-from mdo.basis import TrialSpace, trial_space
-from mdo.laminate import fibre_angle_from_x, mass_per_area, stiffness_fields
-from mdo.quadrature import Quadrature, trapezoid_quadrature
+from mdo.aeroelastic.aerodynamics import Flight, aerodynamic_matrices, piston_coefficient
+from mdo.structure.aircraft import Aircraft
+from mdo.structure.assembly import condense, elastic_stiffness, embed_rigid, mass_matrix
+from mdo.structure.basis import TrialSpace, trial_space
+from mdo.structure.laminate import fibre_angle_from_x, mass_per_area, stiffness_fields
+from mdo.structure.quadrature import Quadrature, trapezoid_quadrature
 
 
 @dataclass(frozen=True)

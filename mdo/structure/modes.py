@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from mdo.aircraft import omega_scale
-from mdo.model import StructuralModel
+from mdo.structure.aircraft import omega_scale
+from mdo.structure.model import StructuralModel
 
 #: Eigenvalues below this fraction of the largest are rigid-body zeros.
 ZERO_EIGENVALUE = 1e-9

@@ -33,7 +33,7 @@ from functools import cached_property
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
-from mdo.planform import Planform
+from mdo.structure.planform import Planform
 
 BASES = ("tensor", "legendre", "qcf")
 

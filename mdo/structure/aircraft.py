@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from mdo.basis import EdgeLayers
-from mdo.laminate import Layer
-from mdo.materials import Material
-from mdo.planform import Planform
+from mdo.structure.basis import EdgeLayers
+from mdo.structure.laminate import Layer
+from mdo.structure.materials import Material
+from mdo.structure.planform import Planform
 from mdo.units import UnitSystem
 
 BOUNDARIES = ("free", "clamped")
@@ -64,11 +64,11 @@ class RitzOptions:
     tolerance : float
         Target relative discretisation error of the reported quantities.
     auto_quadrature : bool
-        The Gauss rule follows the level (``mdo.levels.auto_quadrature``);
+        The Gauss rule follows the level (``mdo.structure.levels.auto_quadrature``);
         False when the problem file fixes it.
     edge_layers : EdgeLayers or None
         ``tensor``: the free-edge shear layers its shear fields are enriched
-        with (``mdo.levels.edge_layers``).
+        with (``mdo.structure.levels.edge_layers``).
     edge_strips : (float, float)
         Mapped widths of the graded quadrature strips along the leading and
         trailing edges and along the tip (0: none).
@@ -86,7 +86,7 @@ class RitzOptions:
 
     @property
     def size(self) -> int | tuple[tuple[int, int], tuple[int, int]]:
-        """What ``mdo.basis.trial_space`` takes: n or the tensor degrees."""
+        """What ``mdo.structure.basis.trial_space`` takes: n or the tensor degrees."""
         return self.terms if self.degrees is None else self.degrees
 
     @property

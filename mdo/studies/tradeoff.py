@@ -1,6 +1,6 @@
 """Weight-versus-flutter trade-off: one optimization per weight budget or required flutter q.
 
-Each point solves ``mdo.optimize.optimize`` with the problem's own settings and
+Each point solves ``mdo.optimization.optimize.optimize`` with the problem's own settings and
 one number changed: ``weight_budget`` (max-flutter, ``--budgets``) or
 ``q_required`` (min-weight, ``--q-required``). The points, in the order given,
 are split into contiguous *chains*; along a chain every point starts from the
@@ -46,13 +46,13 @@ import numpy as np
 from tqdm import tqdm
 
 from mdo import __version__, plots
-from mdo.convex import BudgetError, check_budget
-from mdo.design import laminate_weight_vector
 from mdo.files import write_atomic
-from mdo.modes import AnalysisError
-from mdo.optimize import OptimizationResult, OptimizationSpec, optimize_converged
+from mdo.optimization.convex import BudgetError, check_budget
+from mdo.optimization.design import laminate_weight_vector
+from mdo.optimization.optimize import OptimizationResult, OptimizationSpec, optimize_converged
 from mdo.problem import ProblemError
 from mdo.run import Job, prepare
+from mdo.structure.modes import AnalysisError
 from mdo.threads import single_blas_thread
 
 #: Folder (inside the results folder) of the one-file-per-point records.

@@ -26,10 +26,10 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from mdo.design import DesignSpace
-from mdo.flutter import Aeroelastic
-from mdo.model import StructuralModel
-from mdo.modes import AnalysisError
+from mdo.aeroelastic.flutter import Aeroelastic
+from mdo.optimization.design import DesignSpace
+from mdo.structure.model import StructuralModel
+from mdo.structure.modes import AnalysisError
 
 
 @dataclass(frozen=True)

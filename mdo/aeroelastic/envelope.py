@@ -1,7 +1,7 @@
 """Matched-point flutter over a flight envelope (``mdo envelope``; docs/envelope.md).
 
 At a fixed Mach number M the piston-theory loads are linear in q, with the
-damping term H r' / U and U = M a(h) (``mdo.aerodynamics``): the flutter q of a
+damping term H r' / U and U = M a(h) (``mdo.aeroelastic.aerodynamics``): the flutter q of a
 sweep at fixed airspeed, q_F(M, U), depends on the altitude only through U.
 The standard atmosphere flies at
 
@@ -30,12 +30,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import scipy.optimize
 
-from mdo import atmosphere as atm
-from mdo.aerodynamics import Flight
-from mdo.flutter import FlutterResult, analyse_flutter
-from mdo.model import StructuralModel
+from mdo.aeroelastic import atmosphere as atm
+from mdo.aeroelastic.aerodynamics import Flight
+from mdo.aeroelastic.flutter import FlutterResult, analyse_flutter
 from mdo.problem import Envelope, ProblemError
 from mdo.refinement import Estimate, refined_flutter
+from mdo.structure.model import StructuralModel
 from mdo.threads import single_blas_thread
 from mdo.units import UnitSystem
 

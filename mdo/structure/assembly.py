@@ -19,7 +19,7 @@ import numpy as np
 import scipy.linalg
 
 from mdo import backend as bk
-from mdo.basis import Columns, Product, Term, Terms, TrialSpace
+from mdo.structure.basis import Columns, Product, Term, Terms, TrialSpace
 
 #: Constitutive pairs (strain a, strain b, stiffness) of Eq. (13): psi_D^T D psi_D
 #: + psi_A^T A psi_A, each symmetric entry listed once.

@@ -27,8 +27,8 @@ import casadi as ca
 import numpy as np
 
 from mdo import backend as bk
-from mdo.assembly import constant, quadratic_form
-from mdo.basis import TrialSpace
+from mdo.structure.assembly import constant, quadratic_form
+from mdo.structure.basis import TrialSpace
 
 
 @dataclass(frozen=True)

@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from mdo.model import build_structural_model
-from mdo.modes import AnalysisError, free_vibration
 from mdo.problem import load_problem
 from mdo.refinement import refined_flutter, refined_modes
+from mdo.structure.model import build_structural_model
+from mdo.structure.modes import AnalysisError, free_vibration
 from mdo.threads import single_blas_thread
 from mdo.units import UnitSystem
 

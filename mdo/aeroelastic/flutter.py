@@ -24,9 +24,9 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from mdo.aircraft import lambda_a_per_q, omega_scale
-from mdo.model import StructuralModel
-from mdo.modes import AnalysisError
+from mdo.structure.aircraft import lambda_a_per_q, omega_scale
+from mdo.structure.model import StructuralModel
+from mdo.structure.modes import AnalysisError
 
 
 @dataclass(frozen=True)

@@ -24,13 +24,13 @@ import numpy as np
 import scipy
 
 from mdo import __version__
+from mdo.aeroelastic.flutter import analyse_flutter
 from mdo.files import write_atomic
-from mdo.flutter import analyse_flutter
-from mdo.model import StructuralModel
-from mdo.modes import free_vibration
-from mdo.optimize import optimize_converged
+from mdo.optimization.optimize import optimize_converged
 from mdo.refinement import elastic_frequencies
 from mdo.run import prepare
+from mdo.structure.model import StructuralModel
+from mdo.structure.modes import free_vibration
 
 #: Default tolerances, from the measured variation of the OR1 optimizations between
 #: runs and between one and two BLAS threads (q, weight: 1e-10; design: 1e-10 of

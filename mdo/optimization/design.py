@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mdo.aircraft import Aircraft
-from mdo.laminate import Layer, ThicknessField
-from mdo.model import ParameterLayout, StructuralModel
+from mdo.structure.aircraft import Aircraft
+from mdo.structure.laminate import Layer, ThicknessField
+from mdo.structure.model import ParameterLayout, StructuralModel
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mdo.planform import Planform
+from mdo.structure.planform import Planform
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,5 @@
+"""The plate model: planform, materials and laminate, trial functions, discretisation levels,
+quadrature, assembly, the parametrised model and free vibration.
+
+This file re-exports nothing: import the modules.
+"""
