@@ -12,7 +12,7 @@ import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -659,6 +659,25 @@ def cmd_tradeoff(args: argparse.Namespace) -> int:
     return 0
 
 
+def _analysis_parser(
+    sub: argparse._SubParsersAction,
+    name: str,
+    help_text: str,
+    needs: str,
+    plots: str,
+    func: Callable[[argparse.Namespace], int],
+) -> None:
+    """The subcommand of one analysis: FILE, --terms, --basis, --json, --out, --no-plots."""
+    a = sub.add_parser(name, help=help_text)
+    a.add_argument("file", help=f"problem file (TOML){needs}")
+    a.add_argument("--terms", type=terms_argument, help=TERMS_HELP)
+    a.add_argument("--basis", choices=BASES, help="trial functions (default from the file)")
+    a.add_argument("--json", action="store_true", help="print one JSON object")
+    a.add_argument("--out", help="output folder (default results/NAME)")
+    a.add_argument("--no-plots", action="store_true", help=f"skip {plots}")
+    a.set_defaults(func=func)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``mdo`` argument parser."""
     parser = argparse.ArgumentParser(prog="mdo", description=__doc__.splitlines()[0])
@@ -691,14 +710,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--update", action="store_true", help="rewrite the references")
     g.add_argument("--refs", default="results/regression", help="reference folder")
     g.set_defaults(func=cmd_regress)
-    p = sub.add_parser("modes", help="natural frequencies and mode shapes")
-    p.add_argument("file", help="problem file (TOML)")
-    p.add_argument("--terms", type=terms_argument, help=TERMS_HELP)
-    p.add_argument("--basis", choices=BASES, help="trial functions (default from the file)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--out", help="output folder (default results/NAME)")
-    p.add_argument("--no-plots", action="store_true", help="skip the mode-shape plot")
-    p.set_defaults(func=cmd_modes)
+    _analysis_parser(
+        sub, "modes", "natural frequencies and mode shapes", "", "the mode-shape plot", cmd_modes
+    )
     c = sub.add_parser("convergence", help="frequencies against the number of terms")
     c.add_argument("file", help="problem file (TOML)")
     c.add_argument("--terms", default="4,6,...,30", help="n values, e.g. 4,6,...,30")
@@ -707,22 +721,22 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.add_argument("--out", help="output folder (default results/NAME)")
     c.set_defaults(func=cmd_convergence)
-    f = sub.add_parser("flutter", help="flutter search over the dynamic pressure")
-    f.add_argument("file", help="problem file (TOML) with a [flight] section")
-    f.add_argument("--terms", type=terms_argument, help=TERMS_HELP)
-    f.add_argument("--basis", choices=BASES, help="trial functions (default from the file)")
-    f.add_argument("--json", action="store_true", help="print one JSON object")
-    f.add_argument("--out", help="output folder (default results/NAME)")
-    f.add_argument("--no-plots", action="store_true", help="skip the plots")
-    f.set_defaults(func=cmd_flutter)
-    e = sub.add_parser("envelope", help="matched-point flutter and EAS margin over [envelope]")
-    e.add_argument("file", help="problem file (TOML) with an [envelope] section")
-    e.add_argument("--terms", type=terms_argument, help=TERMS_HELP)
-    e.add_argument("--basis", choices=BASES, help="trial functions (default from the file)")
-    e.add_argument("--json", action="store_true", help="print one JSON object")
-    e.add_argument("--out", help="output folder (default results/NAME)")
-    e.add_argument("--no-plots", action="store_true", help="skip the plot and envelope.json")
-    e.set_defaults(func=cmd_envelope)
+    _analysis_parser(
+        sub,
+        "flutter",
+        "flutter search over the dynamic pressure",
+        " with a [flight] section",
+        "the plots",
+        cmd_flutter,
+    )
+    _analysis_parser(
+        sub,
+        "envelope",
+        "matched-point flutter and EAS margin over [envelope]",
+        " with an [envelope] section",
+        "the plot and envelope.json",
+        cmd_envelope,
+    )
     w = sub.add_parser("sweep", help="run one scalar input through modes and flutter")
     w.add_argument("file", help="problem file (TOML)")
     w.add_argument(

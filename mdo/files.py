@@ -9,6 +9,7 @@ Writers of one folder are serialised by a lock file beside it
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import tempfile
@@ -24,6 +25,11 @@ MARKER = ".mdo-results"
 
 #: Seconds a writer waits for another one writing the same folder.
 LOCK_TIMEOUT = 900.0
+
+
+def json_number(value: float | None) -> float | None:
+    """A number for JSON: a float, or None for None, NaN and infinity (JSON has neither)."""
+    return None if value is None or not math.isfinite(value) else float(value)
 
 
 class OutputError(ValueError):

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Generic, TypeVar
 import numpy as np
 
 from mdo.aeroelastic.aerodynamics import Flight
+from mdo.files import json_number
 from mdo.structure import levels
 from mdo.structure.aircraft import Aircraft, RitzOptions
 from mdo.structure.model import StructuralModel, build_structural_model
@@ -114,18 +115,14 @@ class Estimate:
     def to_dict(self) -> dict:
         """JSON-ready form."""
         return {
-            "relative": [_finite_or_none(e) for e in self.error],
-            "worst": _finite_or_none(self.worst),
+            "relative": [json_number(e) for e in self.error],
+            "worst": json_number(self.worst),
             "tolerance": self.tolerance,
             "within_tolerance": self.within_tolerance,
             "reported_level": self.reported,
             "levels": list(self.levels),
-            "history": [[_finite_or_none(v) for v in h] for h in self.history],
+            "history": [[json_number(v) for v in h] for h in self.history],
         }
-
-
-def _finite_or_none(v: float) -> float | None:
-    return float(v) if math.isfinite(v) else None
 
 
 def _changes(a: np.ndarray, b: np.ndarray) -> np.ndarray:

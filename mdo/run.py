@@ -18,7 +18,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from mdo.files import replace_folder
+from mdo.files import json_number, replace_folder
 from mdo.optimization.convex import BudgetError, check_budget
 from mdo.optimization.design import (
     DesignSpace,
@@ -321,5 +321,5 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, list | tuple):
         return [_jsonable(v) for v in obj]
     if isinstance(obj, float | np.floating):
-        return float(obj) if math.isfinite(obj) else None
+        return json_number(obj)
     return obj

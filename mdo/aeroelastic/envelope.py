@@ -23,7 +23,6 @@ altitude_max (``EVERYWHERE``; q_F at the airspeed of altitude_max).
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -33,6 +32,7 @@ import scipy.optimize
 from mdo.aeroelastic import atmosphere as atm
 from mdo.aeroelastic.aerodynamics import Flight
 from mdo.aeroelastic.flutter import FlutterResult, analyse_flutter
+from mdo.files import json_number
 from mdo.problem import Envelope, ProblemError
 from mdo.refinement import Estimate, refined_flutter
 from mdo.structure.model import StructuralModel
@@ -124,10 +124,6 @@ def constant_q_mach(q: float, altitudes: np.ndarray, units: UnitSystem) -> np.nd
     return np.sqrt(2.0 * q / (rho * a * a))
 
 
-def _json_number(value: float | None) -> float | None:
-    return None if value is None or not math.isfinite(value) else float(value)
-
-
 @dataclass(frozen=True)
 class MachPoint:
     """Matched-point flutter at one Mach number (altitudes and EAS in the file's units).
@@ -199,21 +195,21 @@ class MachPoint:
         return {
             "mach": self.mach,
             "status": self.status,
-            "altitude": _json_number(self.altitude),
-            "airspeed": _json_number(self.airspeed),
-            "q_flutter": _json_number(self.q_flutter),
-            "q_atmosphere": _json_number(self.q_atmosphere),
-            "q_searched": _json_number(self.q_searched),
-            "flutter_eas": _json_number(self.flutter_eas),
-            "eas_limit": _json_number(self.eas_limit),
-            "dive_altitude": _json_number(self.dive_altitude),
-            "margin": _json_number(self.margin),
+            "altitude": json_number(self.altitude),
+            "airspeed": json_number(self.airspeed),
+            "q_flutter": json_number(self.q_flutter),
+            "q_atmosphere": json_number(self.q_atmosphere),
+            "q_searched": json_number(self.q_searched),
+            "flutter_eas": json_number(self.flutter_eas),
+            "eas_limit": json_number(self.eas_limit),
+            "dive_altitude": json_number(self.dive_altitude),
+            "margin": json_number(self.margin),
             "margin_is_lower_bound": self.q_flutter is None,
             "required_margin": self.required_margin,
             "has_margin": self.has_margin,
             "mechanism": self.mechanism,
             "description": self.description,
-            "frequency_hz": _json_number(self.frequency_hz),
+            "frequency_hz": json_number(self.frequency_hz),
             "searches": self.searches,
             "notes": list(self.notes),
         }

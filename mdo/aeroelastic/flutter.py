@@ -24,6 +24,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from mdo.files import json_number
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import StructuralModel
 from mdo.structure.modes import AnalysisError
@@ -912,35 +913,30 @@ class FlutterResult:
         trade-off points and regression records all take theirs from it.
         """
         return {
-            "q_max": _json_number(self.sweep.q[-1]),
-            "q_flutter": _json_number(self.q_flutter),
-            "lambda_a": _json_number(self.lambda_a),
-            "frequency_hz": _json_number(self.frequency_hz),
-            "Omega": _json_number(self.Omega),
-            "frequency_ratio": _json_number(self.frequency_ratio),
-            "first_elastic_hz": _json_number(self.omega_1 / (2 * math.pi)),
+            "q_max": json_number(self.sweep.q[-1]),
+            "q_flutter": json_number(self.q_flutter),
+            "lambda_a": json_number(self.lambda_a),
+            "frequency_hz": json_number(self.frequency_hz),
+            "Omega": json_number(self.Omega),
+            "frequency_ratio": json_number(self.frequency_ratio),
+            "first_elastic_hz": json_number(self.omega_1 / (2 * math.pi)),
             "mechanism": self.mechanism,
             "description": self.description,
             "critical_mode": self.critical_mode,
             "partner_mode": self.partner_mode,
-            "rigid_participation": _json_number(self.rigid_participation),
+            "rigid_participation": json_number(self.rigid_participation),
             "notes": list(self.notes),
             "crossings": [
                 {
-                    "q": _json_number(c.q),
-                    "lambda_a": _json_number(c.q * self.lambda_a_per_q),
+                    "q": json_number(c.q),
+                    "lambda_a": json_number(c.q * self.lambda_a_per_q),
                     "kind": c.kind,
                     "mode": c.label,
-                    "frequency_hz": _json_number(abs(c.lam.imag) / (2 * math.pi)),
+                    "frequency_hz": json_number(abs(c.lam.imag) / (2 * math.pi)),
                 }
                 for c in self.crossings
             ],
         }
-
-
-def _json_number(value: float | None) -> float | None:
-    """A float for JSON: None for None, NaN or infinity."""
-    return None if value is None or not math.isfinite(value) else float(value)
 
 
 #: q_max / aerodynamic scale below which the aerodynamic terms change the roots by

@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from mdo.aeroelastic.flutter import FlutterResult, analyse_flutter
+from mdo.files import json_number
 from mdo.optimization.convex import Projection, minimum_gauge_design, project, scp
 from mdo.optimization.design import DesignSpace, laminate_weight_vector
 from mdo.optimization.sensitivities import (
@@ -183,7 +184,7 @@ class FinerCheck:
         return {
             "finer_level": self.level,
             "q_flutter_finer": self.q_flutter,
-            "relative_change": self.change if math.isfinite(self.change) else None,
+            "relative_change": json_number(self.change),
             "tolerance": self.tolerance,
             "confirmed": self.ok,
         }

@@ -46,7 +46,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mdo import __version__, plots
-from mdo.files import write_atomic
+from mdo.files import json_number, write_atomic
 from mdo.optimization.convex import BudgetError, check_budget
 from mdo.optimization.design import laminate_weight_vector
 from mdo.optimization.optimize import OptimizationResult, OptimizationSpec, optimize_converged
@@ -356,10 +356,6 @@ def _optimize(job: Job, spec: OptimizationSpec, x_start: list[float] | None) -> 
     return _outcome(res)
 
 
-def _num(v: Any) -> float | None:
-    return None if v is None or not math.isfinite(float(v)) else float(v)
-
-
 #: The keys of a flutter result (``FlutterResult.to_dict``) a trade-off point keeps.
 FLUTTER_KEYS = ("q_flutter", "lambda_a", "frequency_hz", "mechanism")
 
@@ -374,8 +370,8 @@ def _outcome(res: OptimizationResult) -> dict[str, Any]:
         "status": res.status,
         "reason": res.reason,
         **_flutter(res.optimum),
-        "beta": _num(res.beta),
-        "weight": _num(res.weight),
+        "beta": json_number(res.beta),
+        "weight": json_number(res.weight),
         "x": [float(v) for v in res.x],
         "solver": res.solver,
         "solver_status": res.solver_status,
@@ -383,10 +379,10 @@ def _outcome(res: OptimizationResult) -> dict[str, Any]:
         "exchange_rounds": res.exchanges,
         "start_projected": bool(res.projection and res.projection.moved),
         "active": list(res.active),
-        "baseline": {"weight": _num(res.weight0), **_flutter(res.baseline)},
+        "baseline": {"weight": json_number(res.weight0), **_flutter(res.baseline)},
         "level": res.level,
         "finer_level": res.finer.level if res.finer else None,
-        "error_estimate": _num(res.finer.change) if res.finer else None,
+        "error_estimate": json_number(res.finer.change) if res.finer else None,
     }
 
 
