@@ -1,18 +1,25 @@
 """Optimization cost: Ipopt with exact sensitivities vs SLSQP with finite differences.
 
-For problems/or1_tailoring.toml (issue: flutter optimization) prints the wall
-time and the number of model evaluations of ``mdo``'s Ipopt solve (exact
-eigenvalue sensitivities through the CasADi graph), and of
+For the OR1 tailoring aircraft at its converged level, with 16 variables
+(problems/or1_tailoring.toml), 50 (layers 4 and 5 at degree (4, 4)) and 198
+(problems/or1_tailoring_large.toml, least weight for a required flutter q),
+prints the wall time and the number of model evaluations of ``mdo``'s Ipopt
+solve (``optimize``: exact adjoint eigenvalue sensitivities, with the
+baseline and verification sweeps and building the NLP), and of
 ``scipy.optimize.minimize(method="SLSQP")`` on the same NLP (same variables,
-damping constraints, weight budget, start point) with finite-difference
-gradients, measured in the same run; the ratio of the wall times and the
-relative difference of the optima (target: within 0.5 %, >= 10x faster).
+damping constraints, weight budget or objective, start point) with
+finite-difference gradients, measured in the same run; the ratio of the wall
+times and the relative difference of the optima (target: within 0.5 %). An
+SLSQP run longer than ``SLSQP_SECONDS`` is stopped at the end of the
+iteration that passes it and its last iterate reported. On the large case it
+also times the convex SCP path (``solver = "scp"``, docs/convex.md).
 
 Run: python benchmarks/bench_optimize.py
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -22,98 +29,188 @@ from threadpoolctl import threadpool_limits
 
 from mdo.aeroelastic.flutter import analyse_flutter
 from mdo.optimization.design import laminate_weight_vector
-from mdo.optimization.optimize import optimize
-from mdo.optimization.sensitivities import DampingSpec, damping_values
-from mdo.run import prepare
+from mdo.optimization.optimize import OptimizationResult, damping_spec, optimize
+from mdo.optimization.sensitivities import DesignDamping
+from mdo.run import Job, prepare
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: Wall time after which an SLSQP run is stopped (at the end of an iteration) [s].
+SLSQP_SECONDS = 1200.0
 
-def slsqp(job, q_ref: float, omega_ref: float) -> tuple[float, int, float, np.ndarray]:
-    """The bound-form NLP solved by SLSQP with finite differences; (beta, evals, s, x)."""
+
+class _TimeUp(Exception):
+    """Raised by the SLSQP callback when ``SLSQP_SECONDS`` have passed."""
+
+
+@dataclasses.dataclass
+class SlsqpRun:
+    """Outcome of ``slsqp``."""
+
+    objective: float
+    evaluations: int
+    iterations: int
+    seconds: float
+    message: str
+
+
+def slsqp(job: Job, q_ref: float, omega_ref: float) -> SlsqpRun:
+    """The NLP of ``optimize`` solved by SLSQP with finite differences.
+
+    Max-flutter: maximise beta / q_ref over w = [x / scale, beta / q_ref]; min-weight:
+    minimise the weight over w = x / scale at beta = q_required. The objective is
+    beta (max-flutter) or the laminate weight (min-weight) of the last iterate.
+    """
     model, space, spec = job.model, job.space, job.spec
-    m = model.evaluate()["M"].shape[0]
-    dspec = DampingSpec(
-        spec.level_fractions, spec.modes, model.flight.airspeed, model.free, omega_ref
-    )
+    damping = DesignDamping(model, space, damping_spec(model, spec, omega_ref))
     w_vec = laminate_weight_vector(model, model.aircraft.units.g)
+    weight0 = float(w_vec @ space.p(space.x0))
     bound = spec.bound()
+    maximise = spec.objective == "max-flutter"
+    n = space.size
     count = [0]
     cache: dict[bytes, np.ndarray] = {}
 
-    def damping(w: np.ndarray) -> np.ndarray:
+    def damping_of(w: np.ndarray) -> np.ndarray:
         key = w.tobytes()
         if key not in cache:
             count[0] += 1
-            mats = model.evaluate(space.p(w[:-1] * space.scale))
-            v = np.concatenate(
-                [mats[k].ravel(order="F") for k in ("M", "Kc", "KA", "H")] + [[w[-1] * q_ref]]
-            )
-            cache[key] = damping_values(dspec, v, m, False)[0]
+            beta = w[n] * q_ref if maximise else q_ref
+            cache[key] = damping.values(w[:n] * space.scale, beta, False)[0]
         return cache[key]
 
-    cons = [
-        {"type": "ineq", "fun": lambda w: bound - damping(w)},
-        {
-            "type": "ineq",
-            "fun": lambda w: spec.weight_budget - w_vec @ space.p(w[:-1] * space.scale),
-        },
-    ]
-    w0 = np.concatenate([space.x0 / space.scale, [0.95]])
+    def weight(w: np.ndarray) -> float:
+        return float(w_vec @ space.p(w[:n] * space.scale))
+
+    cons = [{"type": "ineq", "fun": lambda w: bound - damping_of(w)}]
+    if maximise:
+        cons.append({"type": "ineq", "fun": lambda w: (spec.weight_budget - weight(w)) / weight0})
+    w0 = space.x0 / space.scale
     bounds = list(zip(space.lower / space.scale, space.upper / space.scale, strict=True))
-    bounds.append((0.05, 20.0))
+    if maximise:
+        w0 = np.append(w0, 0.95)
+        bounds.append((0.05, 200.0))
+    last = {"w": w0, "iterations": 0}
     t0 = time.perf_counter()
-    res = scipy.optimize.minimize(
-        lambda w: -w[-1],
-        w0,
-        method="SLSQP",
-        bounds=bounds,
-        constraints=cons,
-        options={"maxiter": 300, "ftol": 1e-10},
-    )
+
+    def callback(w: np.ndarray) -> None:
+        last["w"], last["iterations"] = np.array(w), last["iterations"] + 1
+        if time.perf_counter() - t0 > SLSQP_SECONDS:
+            raise _TimeUp
+
+    try:
+        res = scipy.optimize.minimize(
+            (lambda w: -w[n]) if maximise else (lambda w: weight(w) / weight0),
+            w0,
+            method="SLSQP",
+            bounds=bounds,
+            constraints=cons,
+            callback=callback,
+            options={"maxiter": 300, "ftol": 1e-10},
+        )
+        w, message = res.x, str(res.message)
+        iterations = int(res.nit)
+    except _TimeUp:
+        w, iterations = last["w"], int(last["iterations"])
+        message = f"stopped after {iterations} iterations (time limit {SLSQP_SECONDS:.0f} s)"
     seconds = time.perf_counter() - t0
-    if not res.success:
-        print(f"  SLSQP: {res.message}")
-    return float(res.x[-1] * q_ref), count[0], seconds, res.x[:-1] * space.scale
+    objective = float(w[n] * q_ref) if maximise else weight(w)
+    return SlsqpRun(objective, count[0], iterations, seconds, message)
 
 
-#: The shipped problem, and a larger variant (layers 4 and 5, 5 x 5 controls each).
-CASES = {
-    "or1_tailoring (16 variables)": {},
-    "or1_tailoring, layers 4 + 5 at degree (4, 4) (50 variables)": {
-        "design.variables": [
-            {"kind": "thickness", "layers": [4], "lower": 0.005, "upper": 0.25, "degree": [4, 4]},
-            {"kind": "thickness", "layers": [5], "lower": 0.005, "upper": 0.25, "degree": [4, 4]},
-        ],
-    },
-}
+#: (label, problem file, overrides).
+CASES = (
+    ("or1_tailoring, 16 variables", "or1_tailoring.toml", {}),
+    (
+        "or1_tailoring, layers 4 + 5 at degree (4, 4), 50 variables",
+        "or1_tailoring.toml",
+        {
+            "design.variables": [
+                {
+                    "kind": "thickness",
+                    "layers": [4],
+                    "lower": 0.005,
+                    "upper": 0.25,
+                    "degree": [4, 4],
+                },
+                {
+                    "kind": "thickness",
+                    "layers": [5],
+                    "lower": 0.005,
+                    "upper": 0.25,
+                    "degree": [4, 4],
+                },
+            ],
+        },
+    ),
+    ("or1_tailoring_large (min-weight), 198 variables", "or1_tailoring_large.toml", {}),
+)
+
+#: Cases whose SCP path is timed too.
+SCP_CASES = ("or1_tailoring_large.toml",)
+
+
+def _objective(job: Job, res: OptimizationResult) -> float:
+    """beta (max-flutter) or the laminate weight (min-weight) of an optimum."""
+    return res.beta if job.spec.objective == "max-flutter" else res.weight
 
 
 def main() -> None:
-    """Print the comparison for each case."""
-    for label, overrides in CASES.items():
+    """Print the comparison for each case, then the table."""
+    rows = []
+    for label, name, overrides in CASES:
         with threadpool_limits(limits=1, user_api="blas"):
-            job = prepare(
-                ROOT / "problems" / "or1_tailoring.toml",
-                {**overrides, "design.ipopt.print_level": 0},
-            )
-            model = job.model
-            base = analyse_flutter(model, job.space.p(job.space.x0))
+            job = prepare(ROOT / "problems" / name, {**overrides, "design.ipopt.print_level": 0})
+            base = analyse_flutter(job.model, job.space.p(job.space.x0))
             t0 = time.perf_counter()
-            ours = optimize(model, job.space, job.spec)
+            ours = optimize(job.model, job.space, job.spec)
             t_ours = time.perf_counter() - t0
-            beta_s, n_s, t_s, _ = slsqp(job, base.q_flutter, base.omega_1)
-        print(f"{label}: baseline flutter q {base.q_flutter:.6g}")
+            q_ref = base.q_flutter if job.spec.objective == "max-flutter" else job.spec.q_required
+            theirs = slsqp(job, q_ref, base.omega_1)
+            scp = None
+            if name in SCP_CASES:
+                spec = dataclasses.replace(job.spec, solver="scp")
+                t0 = time.perf_counter()
+                scp = optimize(job.model, job.space, spec)
+                t_scp = time.perf_counter() - t0
+        what = "q*" if job.spec.objective == "max-flutter" else "weight*"
+        f_ours = _objective(job, ours)
+        diff = abs(f_ours - theirs.objective) / f_ours
+        level = job.model.aircraft.ritz.label
+        print(f"{label}: baseline flutter q {base.q_flutter:.6g}, level {level}")
         print(
-            f"  mdo/Ipopt : q* = {ours.beta:.6g} ({ours.status}), {ours.iterations} "
-            f"iterations, {ours.evaluations} eigen-analyses, {t_ours:.2f} s (with the "
-            "baseline and verification sweeps and building the NLP)"
+            f"  mdo/Ipopt : {what} = {f_ours:.6g} ({ours.status}), {ours.iterations} "
+            f"iterations, {ours.evaluations} eigen-analyses, {t_ours:.2f} s"
         )
-        print(f"  SLSQP + FD: q* = {beta_s:.6g}, {n_s} model evaluations, {t_s:.2f} s")
         print(
-            f"  optima differ by {abs(ours.beta - beta_s) / ours.beta:.2e} (relative); "
-            f"wall-time ratio SLSQP / mdo = {t_s / t_ours:.1f}"
+            f"  SLSQP + FD: {what} = {theirs.objective:.6g}, {theirs.iterations} iterations, "
+            f"{theirs.evaluations} model evaluations, {theirs.seconds:.2f} s ({theirs.message})"
         )
+        print(
+            f"  optima differ by {diff:.2e} (relative); SLSQP / mdo = {theirs.seconds / t_ours:.1f}"
+        )
+        row = (
+            f"| {label} | {ours.iterations} iterations, {ours.evaluations} eigen-analyses,"
+            f" {t_ours:.1f} s ({ours.status}) | {theirs.iterations} iterations,"
+            f" {theirs.evaluations} model evaluations, {theirs.seconds:.1f} s |"
+            f" {theirs.seconds / t_ours:.1f} | {diff:.1e} |"
+        )
+        rows.append(row)
+        if scp is not None:
+            f_scp = _objective(job, scp)
+            print(
+                f"  mdo/SCP   : {what} = {f_scp:.6g} ({scp.status}: {scp.solver_status}), "
+                f"{scp.iterations} iterations, {scp.evaluations} eigen-analyses, {t_scp:.2f} s; "
+                f"differs from Ipopt by {abs(f_scp - f_ours) / f_ours:.2e}"
+            )
+            rows.append(
+                f"| {label}, SCP | {scp.iterations} iterations, {scp.evaluations}"
+                f" eigen-analyses, {t_scp:.1f} s ({scp.status}) | | |"
+                f" {abs(f_scp - f_ours) / f_ours:.1e} (against Ipopt) |"
+            )
+    print("\n| case | mdo | SLSQP + finite differences | SLSQP / mdo | optima differ |")
+    print("|---|---|---|---|---|")
+    print("\n".join(rows))
 
 
 if __name__ == "__main__":

@@ -18,11 +18,11 @@ Every result has ``to_dict()``, the record the command line writes as JSON.
 The package is layered; imports run one way, from the command line down to the
 physics::
 
-    cli -> api -> studies.{sweeps, tradeoff, regression, fecheck} / plots
-        -> run -> optimization.{allocation, optimize, convex, sensitivities, design}
+    cli -> api -> layup / studies.{sweeps, tradeoff, regression, fecheck} / plots
+        -> run -> optimization.{plies, allocation, optimize, convex, sensitivities, design}
         -> aeroelastic.envelope -> problem, refinement -> aeroelastic.flutter
         -> structure.{modes, model} -> aeroelastic.aerodynamics
-        -> structure.{assembly, basis, levels, quadrature, laminate, materials,
+        -> structure.{assembly, basis, levels, quadrature, zones, laminate, materials,
            planform, aircraft} -> backend, units
 
 (module by module: the subpackages group concepts, the arrows are the imports).

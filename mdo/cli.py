@@ -527,6 +527,40 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plies(args: argparse.Namespace) -> int:
+    """Size the ply counts of the file's zoned laminate; write results/NAME/plies/."""
+    from mdo.layup import plies_report, prepare_plies, run_plies, write_plies
+
+    pj = prepare_plies(args.file, _overrides(args))
+    _warn_all(pj.job.problem.warnings)
+    name = pj.job.model.aircraft.name
+    parent = None if args.out else check_output_dir(Path("results") / name.lower())
+    out_dir = check_output_dir(Path(args.out) if args.out else parent / "plies")
+    if not args.json:
+        print(f"{name}: continuous optimum, then ply sizing (docs/plies.md)", flush=True)
+    result = run_plies(pj)
+    if parent is not None:
+        claim_output_dir(parent)  # results/NAME carries the marker, as mdo run's folder
+    s = write_plies(result, out_dir)
+    if args.json:
+        print(json.dumps(s))
+    else:
+        print(plies_report(s), end="")
+        print(f"  results: {out_dir}")
+        g = s["gap"]["continuous_to_sized"]
+        d = s["designs"]
+        print(
+            f"gap between the continuous and the discrete optimum: {100 * g:.2f} % of flutter q"
+            f" ({d['continuous']['q_flutter']:.6g} -> {d['sized']['q_flutter']:.6g}"
+            f" {result.plies_job.job.model.aircraft.units.pressure})"
+        )
+    if not result.ok:
+        why = result.continuous.reason or "; ".join(result.designs["sized"].violations)
+        print(f"error: {args.file}: ply sizing not verified: {why}", file=sys.stderr)
+        return EXIT_NOT_CONVERGED
+    return 0
+
+
 def cmd_allocate(args: argparse.Namespace) -> int:
     """Where the next unit of weight should go: the budget-allocation LP at the start design."""
     from mdo.optimization.allocation import weight_allocation
@@ -596,25 +630,25 @@ def cmd_regress(args: argparse.Namespace) -> int:
             "nothing to check: no problem files given and none with a [design] section in"
             f" {Path('problems').resolve()}"
         )
+    if args.update and args.analysis_only:
+        raise UsageError("--update needs the optimizations: it cannot be used with --analysis-only")
     ref_dir = Path(args.refs)
     rows, failed = [], False
     for path in files:
-        new = run_problem(path)
         ref_file = reference_path(path, ref_dir)
         old = json.loads(ref_file.read_text(encoding="utf-8")) if ref_file.exists() else None
-        if args.update:
-            if old is not None:
-                rows += compare(path.stem, old, new)
-            write_reference(new, ref_file, (old or {}).get("tolerances"))
-            print(f"  reference written: {ref_file}")
-            continue
-        if old is None:
+        if old is None and not args.update:
             raise UsageError(
                 f"{path}: no reference {ref_file}; create it with mdo regress --update {path}"
             )
-        diffs = compare(path.stem, old, new)
-        if "terms" in old and "frequencies_hz" in old:
-            diffs += compare_analysis(path.stem, old, reanalyse(path, old))
+        if args.update:
+            new = run_problem(path)
+            rows += compare(path.stem, old, new) if old is not None else []
+            write_reference(new, ref_file, (old or {}).get("tolerances"))
+            print(f"  reference written: {ref_file}")
+            continue
+        diffs = [] if args.analysis_only else compare(path.stem, old, run_problem(path))
+        diffs += compare_analysis(path.stem, old, reanalyse(path, old))
         rows += diffs
         failed |= not all(d.ok for d in diffs)
     if rows:
@@ -703,11 +737,22 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.add_argument("--out", help="output folder (default results/NAME)")
     a.set_defaults(func=cmd_allocate)
+    p = sub.add_parser("plies", help="size the ply counts of a zoned laminate ([manufacturing])")
+    p.add_argument("file", help="problem file with [flight], [design] and [manufacturing]")
+    p.add_argument("--terms", type=terms_argument, help=TERMS_HELP)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="output folder (default results/NAME/plies)")
+    p.set_defaults(func=cmd_plies)
     g = sub.add_parser("regress", help="compare optimum values with committed references")
     g.add_argument(
         "files", nargs="*", help="problem files (default: problems/*.toml with a [design] section)"
     )
     g.add_argument("--update", action="store_true", help="rewrite the references")
+    g.add_argument(
+        "--analysis-only",
+        action="store_true",
+        help="only re-analyse the committed optimum designs (no optimization: seconds)",
+    )
     g.add_argument("--refs", default="results/regression", help="reference folder")
     g.set_defaults(func=cmd_regress)
     _analysis_parser(

@@ -8,7 +8,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib import cm
+from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
 from matplotlib.ticker import MaxNLocator
 
 from mdo.aeroelastic.atmosphere import ALTITUDE_UNITS, speed_unit
@@ -23,10 +26,11 @@ from mdo.aeroelastic.envelope import (
 from mdo.aeroelastic.flutter import FlutterResult
 from mdo.files import write_atomic
 from mdo.optimization.design import DesignSpace
-from mdo.structure.aircraft import lambda_a_per_q
+from mdo.structure.aircraft import Aircraft, lambda_a_per_q
 from mdo.structure.basis import trial_space
 from mdo.structure.model import StructuralModel
 from mdo.structure.modes import Modes
+from mdo.structure.zones import PlyRules
 
 
 def mode_shape_grid(
@@ -604,5 +608,113 @@ def plot_envelope(result: EnvelopeResult, path: Path) -> Path:
     )
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
+    _save(fig, path, dpi=110)
+    return path
+
+
+#: Plies dropped beyond which an edge of the ply-drop map is drawn no thicker.
+DROP_WIDTH_CAP = 12
+
+
+def plot_ply_drops(
+    aircraft: Aircraft,
+    rules: PlyRules,
+    panels: Sequence[tuple[str, dict[int, np.ndarray], dict[str, Any]]],
+    path: Path,
+) -> Path:
+    """Ply-drop map: each zone shaded and labelled with its ply count, each zone edge
+    drawn as thick as the plies that end across it (the number beside it).
+
+    Parameters
+    ----------
+    aircraft : Aircraft
+        The zoned aircraft (planform, units).
+    rules : PlyRules
+        Zones and sized groups; one row of panels per group (its first layer).
+    panels : sequence of (name, counts, record)
+        Per design: the ply counts of each sized layer, (rows, columns), and its
+        summary record (``q_flutter``, ``weight``, ``within_budget``,
+        ``rules_satisfied``).
+    path : Path
+        PNG written.
+    """
+    pf, grid, u = aircraft.planform, rules.grid, aircraft.units
+    ox, oy = pf.outline()
+    layers = [g.layers[0] for g in rules.groups]
+    aspect = (ox.max() - ox.min()) / (oy.max() - oy.min())
+    fig = Figure(
+        figsize=(6.0 * len(panels) + 1.0, (6.0 * aspect + 1.2) * len(layers)), layout="constrained"
+    )
+    axes = fig.subplots(len(layers), len(panels), squeeze=False)
+    xi_b, eta_b = np.asarray(grid.xi_breaks), np.asarray(grid.eta_breaks)
+    for row, j in zip(axes, layers, strict=True):
+        top = max(float(np.max(c[j])) for _, c, _ in panels)
+        norm = Normalize(0.0, max(top, 1.0))
+        for ax, (name, counts, rec) in zip(row, panels, strict=True):
+            n = np.asarray(counts[j], dtype=float)
+            whole = bool(np.allclose(n, np.rint(n)))
+            for i in range(grid.rows):
+                for c in range(grid.columns):
+                    xi = np.array([xi_b[c], xi_b[c + 1], xi_b[c + 1], xi_b[c]])
+                    eta = np.array([eta_b[i], eta_b[i], eta_b[i + 1], eta_b[i + 1]])
+                    x, y = pf.to_physical(xi, eta)
+                    ax.add_patch(
+                        Polygon(np.column_stack([y, x]), color=cm.viridis(norm(n[i, c])), lw=0)
+                    )
+                    xc, yc = pf.to_physical(np.array([xi.mean()]), np.array([eta.mean()]))
+                    ax.text(
+                        yc[0],
+                        xc[0],
+                        f"{n[i, c]:.0f}" if whole else f"{n[i, c]:.1f}",
+                        ha="center",
+                        va="center",
+                        fontsize=9,
+                        color="w" if norm(n[i, c]) < 0.6 else "k",
+                    )
+            for a, b in grid.adjacent():
+                (ia, ca), (ib, cb) = grid.row_col(a), grid.row_col(b)
+                if ia == ib:  # chordwise neighbours share the line xi = xi_b[cb]
+                    xi, eta = np.full(2, xi_b[cb]), eta_b[[ia, ia + 1]]
+                else:  # spanwise neighbours share the chord line eta = eta_b[ib]
+                    xi, eta = xi_b[[ca, ca + 1]], np.full(2, eta_b[ib])
+                x, y = pf.to_physical(xi, eta)
+                drop = abs(float(n.ravel()[a] - n.ravel()[b]))
+                width = 0.6 + 0.35 * min(drop, DROP_WIDTH_CAP)
+                ax.plot(y, x, "-", color="crimson", lw=width, solid_capstyle="butt")
+                if whole and drop >= 0.5:
+                    ax.text(
+                        y.mean(),
+                        x.mean(),
+                        f"{drop:.0f}",
+                        fontsize=6.5,
+                        color="crimson",
+                        ha="center",
+                        va="center",
+                        bbox={"boxstyle": "round,pad=0.1", "fc": "w", "ec": "none", "alpha": 0.8},
+                    )
+            ax.plot(oy, ox, "k-", lw=1)
+            ax.set_aspect("equal")
+            ax.invert_yaxis()
+            ax.set_xlabel(f"y, span [{u.length}]")
+            ax.set_ylabel(f"x, aft [{u.length}]")
+            q = rec.get("q_flutter")
+            notes = [] if rec.get("within_budget", True) else ["over budget"]
+            notes += [] if rec.get("rules_satisfied", True) else ["rules broken"]
+            ax.set_title(
+                f"{name}, layer {j} plies\nq_F {q:.4g} {u.pressure}, W {rec['weight']:.5g}"
+                f" {u.force}" + (f" ({', '.join(notes)})" if notes else ""),
+                fontsize=9,
+            )
+        fig.colorbar(
+            cm.ScalarMappable(norm=norm, cmap="viridis"),
+            ax=row.tolist(),
+            shrink=0.8,
+            label=f"layer {j} plies (one side)",
+        )
+    fig.suptitle(
+        f"{aircraft.name}: ply counts per zone and plies dropped at each zone edge (red);"
+        " root at left, leading edge up",
+        fontsize=10,
+    )
     _save(fig, path, dpi=110)
     return path

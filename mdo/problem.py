@@ -37,6 +37,7 @@ from mdo.structure.laminate import Layer, ThicknessField, plane_control_values
 from mdo.structure.levels import QCF_MAX_TERMS
 from mdo.structure.materials import Material
 from mdo.structure.planform import Planform
+from mdo.structure.zones import PlyRules, SizingGroup, ZoneGrid, tiling_error, zoned_layer
 from mdo.units import UNIT_SYSTEMS
 
 #: Level an ``auto`` file starts from (the coarser ones are pre-asymptotic).
@@ -272,12 +273,34 @@ class EnvelopeIn(_Strict):
 
 class VariableIn(_Strict):
     kind: Literal["thickness", "angle"]
-    layers: Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=1)]
+    layers: Annotated[list[int], Field(min_length=1)]
     lower: Finite
     upper: Finite
     degree: (
         Annotated[list[Annotated[int, Field(ge=0, le=8)]], Field(min_length=2, max_length=2)] | None
     ) = None
+
+    @field_validator("layers")
+    @classmethod
+    def _linked(cls, v: list[int], info: ValidationInfo) -> list[int]:
+        """Layers from 1; -j (angles, not first) links layer j with the opposite sign."""
+        if 0 in v:
+            raise ValueError("layers are numbered from 1 (got 0)")
+        negative = [j for j in v if j < 0]
+        if negative and info.data.get("kind") != "angle":
+            raise ValueError(
+                f"a negative layer (minus the variable) is for angle variables only (got"
+                f" {negative[0]})"
+            )
+        if v[0] < 0:
+            raise ValueError(
+                f"the first layer carries the variable and its bounds and must be positive"
+                f" (got {v[0]}; list the + layer first, e.g. [{-v[0]}, ...])"
+            )
+        twice = [j for j in v if [abs(k) for k in v].count(abs(j)) > 1]
+        if twice:
+            raise ValueError(f"layer {abs(twice[0])} is listed twice")
+        return v
 
     @model_validator(mode="after")
     def _bounds(self) -> VariableIn:
@@ -334,6 +357,189 @@ class DesignIn(_Strict):
         return self
 
 
+class ZonesIn(_Strict):
+    """``[manufacturing.zones]``: ``rows`` or ``span_breaks`` (eta, root to tip) and
+    ``columns`` or ``chord_breaks`` (xi, leading to trailing edge), docs/plies.md."""
+
+    rows: Annotated[int, Field(ge=1, le=40)] | None = None
+    columns: Annotated[int, Field(ge=1, le=40)] | None = None
+    span_breaks: Annotated[list[Finite], Field(max_length=41)] | None = None
+    chord_breaks: Annotated[list[Finite], Field(max_length=41)] | None = None
+
+    @field_validator("span_breaks", "chord_breaks")
+    @classmethod
+    def _tiles(cls, v: list[float] | None) -> list[float] | None:
+        why = None if v is None else tiling_error(v)
+        if why is not None:
+            raise ValueError(f"the zones do not tile the planform: the breaks {why}")
+        return v
+
+    @model_validator(mode="after")
+    def _one_each(self) -> ZonesIn:
+        for count, breaks, what in (
+            ("rows", "span_breaks", "spanwise"),
+            ("columns", "chord_breaks", "chordwise"),
+        ):
+            if (getattr(self, count) is None) == (getattr(self, breaks) is None):
+                raise ValueError(f"give exactly one of {count} or {breaks} (the {what} zones)")
+        return self
+
+    def grid(self) -> ZoneGrid:
+        """The zone grid."""
+        uniform = ZoneGrid.uniform(self.rows or 1, self.columns or 1)
+        xi = tuple(self.chord_breaks) if self.chord_breaks else uniform.xi_breaks
+        eta = tuple(self.span_breaks) if self.span_breaks else uniform.eta_breaks
+        return ZoneGrid(xi, eta)
+
+
+class PlyGroupIn(_Strict):
+    """One ``[[manufacturing.groups]]``: layers sized together (one count per zone)."""
+
+    layers: Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=1)]
+    min_plies: Annotated[int, Field(ge=0, le=10_000)] = 1
+    max_plies: Annotated[int, Field(ge=1, le=10_000)]
+
+    @model_validator(mode="after")
+    def _range(self) -> PlyGroupIn:
+        if self.min_plies > self.max_plies:
+            raise ValueError(
+                f"infeasible: min_plies ({self.min_plies}) exceeds max_plies"
+                f" ({self.max_plies}), so no integer ply count satisfies the rules"
+            )
+        return self
+
+
+#: Two numbers from 1: a balance pair of layers, or a zone (row, column).
+_Pair = Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, max_length=2)]
+
+
+class ManufacturingIn(_Strict):
+    """``[manufacturing]``: plies, zones, sized layer groups and layup rules (docs/plies.md)."""
+
+    ply_thickness: Annotated[dict[str, Positive], Field(min_length=1)]
+    zones: ZonesIn
+    groups: Annotated[list[PlyGroupIn], Field(min_length=1)]
+    balance: list[_Pair] = []
+    max_drop: Annotated[int, Field(ge=0, le=10_000)] | None = None
+    continuity: Literal["nested", "monotone"] = "nested"
+    key_zone: _Pair = [1, 1]
+
+
+def build_manufacturing(spec: ProblemIn, path: str | Path) -> PlyRules | None:
+    """The ``PlyRules`` of ``[manufacturing]`` (None without one); cross-field checks.
+
+    Groups linked by a balance pair are merged (one count per zone for all their
+    layers, the tighter of their bounds); a rule set that no integer design can
+    satisfy (disjoint bounds of a balance pair) is an error naming the rule.
+    """
+    m = spec.manufacturing
+    if m is None:
+        return None
+    where = "manufacturing"
+    for name in m.ply_thickness:
+        if name not in spec.materials:
+            raise ProblemError(path, f"{where}.ply_thickness.{name}", f"unknown material {name!r}")
+    owner: dict[int, int] = {}
+    for i, g in enumerate(m.groups, start=1):
+        field = f"{where}.groups[{i}].layers"
+        for j in g.layers:
+            if j > len(spec.layers):
+                raise ProblemError(
+                    path, field, f"layer {j} does not exist (the file has {len(spec.layers)})"
+                )
+            if j in owner:
+                raise ProblemError(path, field, f"layer {j} is already in groups[{owner[j]}]")
+            owner[j] = i
+            mat = spec.layers[j - 1].material
+            if mat not in m.ply_thickness:
+                raise ProblemError(
+                    path,
+                    f"{where}.ply_thickness",
+                    f"no ply thickness for material {mat!r} of the sized layer {j}",
+                )
+        if len({m.ply_thickness[spec.layers[j - 1].material] for j in g.layers}) > 1:
+            raise ProblemError(path, field, "the layers of a group need one ply thickness")
+    parent = {i: i for i in range(1, len(m.groups) + 1)}
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    for k, (a, b) in enumerate(m.balance, start=1):
+        field = f"{where}.balance[{k}]"
+        for j in (a, b):
+            if j not in owner:
+                raise ProblemError(path, field, f"layer {j} is not in a sized group")
+        la, lb = spec.layers[a - 1], spec.layers[b - 1]
+        if a == b or la.material != lb.material or abs(la.angle_deg + lb.angle_deg) > 1e-9:
+            raise ProblemError(
+                path,
+                field,
+                f"layers {a} and {b} ({la.material} at {la.angle_deg:g} deg, {lb.material} at"
+                f" {lb.angle_deg:g} deg) are not a balance pair: two layers of one material"
+                " at +theta and -theta",
+            )
+        parent[root(owner[b])] = root(owner[a])
+    groups = []
+    for r in sorted({root(i) for i in parent}):
+        members = [i for i in parent if root(i) == r]
+        lo = max(m.groups[i - 1].min_plies for i in members)
+        hi = min(m.groups[i - 1].max_plies for i in members)
+        layers = tuple(sorted(j for i in members for j in m.groups[i - 1].layers))
+        if lo > hi:
+            k = next(
+                k
+                for k, pair in enumerate(m.balance, start=1)
+                if owner[pair[0]] in members and owner[pair[1]] in members
+            )
+            raise ProblemError(
+                path,
+                f"{where}.balance[{k}]",
+                f"infeasible: layers {list(layers)} must hold equal ply counts but their groups"
+                f" allow no common count (min_plies {lo} > max_plies {hi})",
+            )
+        t = m.ply_thickness[spec.layers[layers[0] - 1].material]
+        groups.append(SizingGroup(layers, t, lo, hi, f"{where}.groups[{members[0]}]"))
+    grid = m.zones.grid()
+    key = (m.key_zone[0] - 1, m.key_zone[1] - 1)
+    if not (key[0] < grid.rows and key[1] < grid.columns):
+        raise ProblemError(
+            path,
+            f"{where}.key_zone",
+            f"zone {m.key_zone} is outside the {grid.rows} x {grid.columns} zone grid",
+        )
+    balance = tuple((a, b) for a, b in m.balance)
+    return PlyRules(grid, tuple(groups), balance, m.max_drop, m.continuity, key)
+
+
+def _zoned_layers(rules: PlyRules | None, planform: Planform, layers: list[Layer]) -> list[Layer]:
+    """The layers with each sized one's thickness replaced by its zone averages."""
+    if rules is None:
+        return layers
+    sized = set(rules.layers)
+    return [
+        zoned_layer(layer, rules.grid, planform) if j in sized else layer
+        for j, layer in enumerate(layers, start=1)
+    ]
+
+
+def _check_zoned_design(spec: ProblemIn, path: str | Path) -> None:
+    """[design] thickness variables of zoned layers have one value per zone (no degree)."""
+    if spec.manufacturing is None or spec.design is None:
+        return
+    sized = {j for g in spec.manufacturing.groups for j in g.layers}
+    for i, var in enumerate(spec.design.variables, start=1):
+        zoned = sorted(sized & {abs(j) for j in var.layers})
+        if var.kind == "thickness" and var.degree is not None and zoned:
+            raise ProblemError(
+                path,
+                f"design.variables[{i}].degree",
+                f"layer {zoned[0]} is zoned by [manufacturing]: its thickness has one value"
+                " per zone, not a Bernstein degree",
+            )
+
+
 #: A problem name: it names the results folder, so a plain file name.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 
@@ -353,6 +559,7 @@ class ProblemIn(_Strict):
     flight: FlightIn | None = None
     envelope: EnvelopeIn | None = None
     design: DesignIn | None = None
+    manufacturing: ManufacturingIn | None = None
 
     @field_validator("name")
     @classmethod
@@ -419,6 +626,9 @@ class Problem:
         Values that are valid but implausible (``plausibility_warnings``).
     envelope : Envelope or None
         The flight envelope of ``mdo envelope``, when the file has one.
+    manufacturing : PlyRules or None
+        The zones and layup rules of ``[manufacturing]`` (``mdo plies``); its sized
+        layers are zoned in ``aircraft``.
     """
 
     path: Path
@@ -427,6 +637,7 @@ class Problem:
     flight: Flight | None
     warnings: tuple[str, ...] = ()
     envelope: Envelope | None = None
+    manufacturing: PlyRules | None = None
 
 
 _UNION_TAGS = ("function-after", "bool", "float", "constrained-float", "int", "str")
@@ -534,7 +745,10 @@ def problem_from_data(data: dict[str, Any], path: str | Path = "<data>") -> Prob
     if spec.design is not None:
         _check_design(spec, path, flight)
     envelope = build_envelope(spec.envelope, spec.flight, aircraft)
-    return Problem(Path(path), spec, aircraft, flight, plausibility_warnings(spec, path), envelope)
+    _check_zoned_design(spec, path)
+    rules = build_manufacturing(spec, path)
+    warnings = plausibility_warnings(spec, path)
+    return Problem(Path(path), spec, aircraft, flight, warnings, envelope, rules)
 
 
 #: Plausible (lowest, highest) weight density and E1 of a structural material, per
@@ -582,7 +796,7 @@ def _check_design(spec: ProblemIn, path: str | Path, flight: Flight | None) -> N
         raise ProblemError(path, "design", "optimization needs a [flight] section")
     count = len(spec.layers)
     for i, var in enumerate(spec.design.variables, start=1):
-        for j in var.layers:
+        for j in map(abs, var.layers):
             if j > count:
                 raise ProblemError(
                     path,
@@ -674,6 +888,7 @@ def build_aircraft(spec: ProblemIn, path: str | Path) -> Aircraft:
         raise ProblemError(
             path, "reference.material", f"unknown material {spec.reference.material!r}"
         )
+    layers = _zoned_layers(build_manufacturing(spec, path), planform, layers)
     fus = spec.fuselage
     if fus.boundary == "free":
         mass = fus.nonwing_mass if fus.nonwing_mass is not None else fus.nonwing_weight / g

@@ -18,10 +18,6 @@ from mdo.units import UNIT_SYSTEMS
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 
-#: One BLAS thread for the whole session, as ``mdo`` runs (the matrices are small:
-#: threads cost more than they bring, and two cores are shared with Dask workers).
-_BLAS = threadpool_limits(limits=1, user_api="blas")
-
 #: A fixed coarse level and a loose discretisation tolerance, for tests of the
 #: optimizer's mechanics (the shipped files' own level is run by the regression test).
 COARSE = {"ritz.terms": 20, "ritz.tolerance": 0.05}
@@ -66,3 +62,17 @@ def plate(
 def problems_dir() -> Path:
     """Folder of the shipped problem files."""
     return PROBLEMS
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _one_blas_thread():
+    """Every test on one BLAS thread, as the CLI and the library entry points run.
+
+    Set when the first test starts, after collection has loaded every BLAS (a limit
+    set when this file is imported missed SciPy's own OpenBLAS: with one process per
+    core under pytest-xdist, the threads of two processes competing for two cores made
+    the FE check of OR1 160x slower). Tests that compare one and two threads set
+    their own limits inside this one.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield

@@ -1,8 +1,12 @@
-"""The scripts of docs/examples run as shown (the README links them)."""
+"""The scripts of docs/examples run as shown (the README links them).
+
+They run in this process (``runpy``, as ``python script.py`` would run them, without a
+new interpreter and its imports); tests/test_import_side_effects.py checks separately
+that importing mdo changes no global state.
+"""
 
 import re
-import subprocess
-import sys
+import runpy
 from pathlib import Path
 
 import pytest
@@ -23,31 +27,20 @@ def test_every_example_is_checked() -> None:
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
-def test_example_runs(name: str, tmp_path: Path) -> None:
-    out = subprocess.run(
-        [sys.executable, str(EXAMPLES / name)],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        timeout=600,
-    )
-    assert out.returncode == 0, out.stderr
+def test_example_runs(name: str, tmp_path: Path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    runpy.run_path(str(EXAMPLES / name), run_name="__main__")
+    out = capsys.readouterr().out
     for pattern in EXPECTED[name]:
-        assert re.search(pattern, out.stdout), (pattern, out.stdout)
+        assert re.search(pattern, out), (pattern, out)
 
 
-def test_readme_python_example_runs() -> None:
+def test_readme_python_example_runs(monkeypatch, capsys) -> None:
     """The README's 'From Python' block, run from the repository root as shown."""
     readme = (EXAMPLES.parents[1] / "README.md").read_text(encoding="utf-8")
     block = readme.split("## From Python", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
-    out = subprocess.run(
-        [sys.executable, "-c", block],
-        capture_output=True,
-        text=True,
-        cwd=EXAMPLES.parents[1],
-        timeout=600,
-    )
-    assert out.returncode == 0, out.stderr
-    lines = out.stdout.splitlines()
+    monkeypatch.chdir(EXAMPLES.parents[1])
+    exec(compile(block, "README.md", "exec"), {"__name__": "__main__"})
+    lines = capsys.readouterr().out.splitlines()
     assert lines[1].startswith("105.3") and "bending-torsion" in lines[1]
     assert lines[2].startswith("converged 896.9")

@@ -61,7 +61,8 @@ def test_exchanged_levels_join_the_grid() -> None:
 @pytest.fixture(scope="module")
 def an1_1100():
     """AN1 tailoring at a 1100-lbf budget on the old 20-term level, where the NLP's ten
-    grid levels step over a second branch's crossing (issue: optimizer)."""
+    grid levels step over a second branch's crossing (issue: optimizer); without the
+    file's q_cap, which keeps beta below that crossing."""
     import dataclasses
     from pathlib import Path
 
@@ -69,7 +70,7 @@ def an1_1100():
 
     path = Path(__file__).resolve().parents[1] / "problems" / "an1_tailoring.toml"
     job = prepare(path, {"ritz.terms": 20, "ritz.basis": "legendre", "design.ipopt.print_level": 0})
-    return job, dataclasses.replace(job.spec, weight_budget=1100.0)
+    return job, dataclasses.replace(job.spec, weight_budget=1100.0, q_cap=None)
 
 
 def test_the_an1_1100_lbf_point_converges_after_an_exchange(an1_1100) -> None:

@@ -162,8 +162,9 @@ def broken_problem(draw) -> dict:
     return data
 
 
+#: 200 files: each of the five kinds of damage about 40 times (500 took 37 s of the suite).
 @settings(
-    max_examples=500,
+    max_examples=200,
     deadline=None,
     database=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],

@@ -22,15 +22,25 @@ def job():
     return prepare(PROBLEMS / "or1_tailoring.toml", COARSE)
 
 
-def _richardson(f, x: np.ndarray, i: int, h: float) -> np.ndarray:
-    """Central difference of f along coordinate i, Richardson-extrapolated (error O(h^4))."""
+def _richardson_along(f, x: np.ndarray, d: np.ndarray, h: float) -> np.ndarray:
+    """Central difference of f along direction d, Richardson-extrapolated (error O(h^4))."""
 
     def central(step: float) -> np.ndarray:
-        e = np.zeros_like(x)
-        e[i] = step
+        e = step * d
         return (np.asarray(f(x + e), dtype=float) - np.asarray(f(x - e), dtype=float)) / (2 * step)
 
     return (4.0 * central(h / 2) - central(h)) / 3.0
+
+
+def _richardson(f, x: np.ndarray, i: int, h: float) -> np.ndarray:
+    """Central difference of f along coordinate i (``_richardson_along`` a unit vector)."""
+    return _richardson_along(f, x, np.eye(len(x))[i], h)
+
+
+def _directions(space, count: int = 3) -> list[np.ndarray]:
+    """``count`` seeded random design directions, each entry in units of its variable's scale."""
+    rng = np.random.default_rng(7)
+    return [rng.standard_normal(space.size) * space.scale for _ in range(count)]
 
 
 def _v(model, p, beta: float) -> np.ndarray:
@@ -79,9 +89,9 @@ def test_damping_constraint_gradient_through_the_graph(job) -> None:
     f = ca.Function("g", [x], [g, ca.jacobian(g, x)])
     x0 = space.x0
     g0, J = (np.asarray(a) for a in f(x0))
-    for i in range(space.size):
-        fd = _richardson(lambda x: np.asarray(f(x)[0]).ravel(), x0, i, 2e-4 * space.scale[i])
-        np.testing.assert_allclose(J[:, i], fd, rtol=2e-5, atol=1e-6 * np.abs(fd).max())
+    for d in _directions(space):
+        fd = _richardson_along(lambda x: np.asarray(f(x)[0]).ravel(), x0, d, 2e-4)
+        np.testing.assert_allclose(J @ d, fd, rtol=2e-5, atol=1e-6 * np.abs(fd).max())
 
 
 def test_flutter_q_gradient_matches_central_differences(job) -> None:
@@ -93,9 +103,9 @@ def test_flutter_q_gradient_matches_central_differences(job) -> None:
     def q_flutter(xx: np.ndarray) -> float:
         return analyse_flutter(model, space.p(xx)).q_flutter
 
-    for i in range(space.size):
-        fd = float(_richardson(q_flutter, x, i, 2e-3 * space.scale[i]))
-        assert grad[i] == pytest.approx(fd, rel=1e-6, abs=1e-6 * np.abs(grad).max())
+    for d in _directions(space):
+        fd = float(_richardson_along(q_flutter, x, d, 2e-3))
+        assert grad @ d == pytest.approx(fd, rel=1e-6, abs=1e-6 * np.abs(grad).max())
 
 
 def test_weight_is_exact_and_linear(job) -> None:

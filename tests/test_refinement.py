@@ -73,38 +73,53 @@ def _fe_cases() -> list[tuple[str, dict]]:
 CASES = _peer_cases() + _fe_cases()
 
 
-@pytest.mark.parametrize(("name", "ref"), CASES, ids=[c[0] for c in CASES])
-def test_default_frequencies_are_within_0p3_percent_and_bounded(name: str, ref: dict) -> None:
-    """The first six elastic frequencies of ``mdo modes`` at the default, against the reference."""
-    problem = load_problem(ROOT / ref["problem"])
+def _by_problem(cases: list[tuple[str, dict]]) -> dict[str, list[tuple[str, dict]]]:
+    """The references grouped by problem file: each problem is analysed once and checked
+    against every reference of it (the strip and the square have a peer and an FE one)."""
+    out: dict[str, list[tuple[str, dict]]] = {}
+    for name, ref in cases:
+        out.setdefault(ref["problem"], []).append((name, ref))
+    return out
+
+
+MODE_PROBLEMS = _by_problem(CASES)
+
+
+@pytest.mark.parametrize("path", sorted(MODE_PROBLEMS))
+def test_default_frequencies_are_within_0p3_percent_and_bounded(path: str) -> None:
+    """The first six elastic frequencies of ``mdo modes`` at the default, against the
+    references."""
+    problem = load_problem(ROOT / path)
     assert problem.aircraft.ritz.auto
     res = refined_modes(problem.aircraft)
     f = res.result.frequencies_hz[res.result.rigid :][:6]
-    want = np.asarray(ref["frequencies_hz"][: len(f)])
-    err = np.abs(f / want - 1.0)
-    unc = np.asarray(ref["frequency_uncertainty"][: len(f)])
-    assert np.all(err < 3e-3), f"{name}: {np.round(100 * err, 3)} %"
-    assert np.all(err <= res.estimate.error[: len(f)] + unc), (
-        f"{name}: true {np.round(100 * err, 4)} % > estimate "
-        f"{np.round(100 * res.estimate.error, 4)} % + reference {np.round(100 * unc, 4)} %"
-    )
+    for name, ref in MODE_PROBLEMS[path]:
+        want = np.asarray(ref["frequencies_hz"][: len(f)])
+        err = np.abs(f / want - 1.0)
+        unc = np.asarray(ref["frequency_uncertainty"][: len(f)])
+        assert np.all(err < 3e-3), f"{name}: {np.round(100 * err, 3)} %"
+        assert np.all(err <= res.estimate.error[: len(f)] + unc), (
+            f"{name}: true {np.round(100 * err, 4)} % > estimate "
+            f"{np.round(100 * res.estimate.error, 4)} % + reference {np.round(100 * unc, 4)} %"
+        )
 
 
-FLUTTER = [c for c in CASES if c[1]["q"] is not None]
+FLUTTER_PROBLEMS = _by_problem([c for c in CASES if c[1]["q"] is not None])
 
 
-@pytest.mark.parametrize(("name", "ref"), FLUTTER, ids=[c[0] for c in FLUTTER])
-def test_default_flutter_q_is_within_0p5_percent_and_bounded(name: str, ref: dict) -> None:
-    """The first instability of ``mdo flutter`` at the default, against the reference."""
-    problem = load_problem(ROOT / ref["problem"])
+@pytest.mark.parametrize("path", sorted(FLUTTER_PROBLEMS))
+def test_default_flutter_q_is_within_0p5_percent_and_bounded(path: str) -> None:
+    """The first instability of ``mdo flutter`` at the default, against the references."""
+    problem = load_problem(ROOT / path)
     res = refined_flutter(problem.aircraft, problem.flight)
     q = res.result.q_flutter
     assert q is not None
-    err = abs(q / ref["q"] - 1.0)
-    assert err < 5e-3, f"{name}: {100 * err:.3f} %"
-    assert err <= res.estimate.worst + ref["q_uncertainty"], (
-        f"{name}: true {100 * err:.4f} % > estimate {100 * res.estimate.worst:.4f} %"
-    )
+    for name, ref in FLUTTER_PROBLEMS[path]:
+        err = abs(q / ref["q"] - 1.0)
+        assert err < 5e-3, f"{name}: {100 * err:.3f} %"
+        assert err <= res.estimate.worst + ref["q_uncertainty"], (
+            f"{name}: true {100 * err:.4f} % > estimate {100 * res.estimate.worst:.4f} %"
+        )
 
 
 def test_error_bound_of_an_algebraic_sequence() -> None:

@@ -17,13 +17,25 @@ from mdo.run import prepare, write_results
 from mdo.studies.regression import run_problem
 
 
-def test_committed_references_still_hold(capsys, monkeypatch) -> None:
-    """`mdo regress` on every shipped optimization problem (the CI regression run)."""
+def test_committed_optimum_designs_still_analyse_to_their_values(capsys, monkeypatch) -> None:
+    """`mdo regress --analysis-only` on every shipped optimization problem: each committed
+    optimum design, re-analysed on its level, repeats its flutter q and frequencies to 1e-8.
+
+    The optimizations themselves are re-run by `mdo regress` in .ci/run (minutes: not a
+    unit test); their machinery is tested below on a coarse level."""
     monkeypatch.chdir(ROOT)
-    code = main(["regress"])
+    code = main(["regress", "--analysis-only"])
     out = capsys.readouterr().out
     assert code == 0, out
-    assert out.count("REGRESSION") == 0 and "or1_tailoring" in out
+    assert out.count("REGRESSION") == 0 and "or1_tailoring" in out and "an1_tailoring" in out
+    quantities = [line.split()[1] for line in out.splitlines()[1:]]
+    assert "q_flutter" not in quantities and "status" not in quantities  # no optimization
+
+
+def test_update_and_analysis_only_is_a_usage_error(capsys, monkeypatch) -> None:
+    monkeypatch.chdir(ROOT)
+    assert main(["regress", "--update", "--analysis-only"]) == 2
+    assert "--analysis-only" in capsys.readouterr().err
 
 
 #: (material, constant, value in the file): each moved by 1 % must be caught.

@@ -206,10 +206,65 @@ def solve_roots(ae: Aeroelastic, q: float) -> Roots:
     return Roots(q, lam, vr, vl, dlam)
 
 
+#: State-matrix order from which ``eigenvalue_near`` first tries shifted inverse
+#: iteration: measured 3x faster than all eigenvalues at order 800 (square off-axis
+#: plate, one BLAS thread), under 2x at 162, where the QR algorithm is kept.
+INVERSE_ITERATION_FROM = 400
+
+#: Inverse iterations before ``eigenvalue_near`` falls back to all eigenvalues.
+INVERSE_ITERATIONS = 30
+
+
+def inverse_iteration(A: np.ndarray, guess: complex) -> complex | None:
+    """The eigenvalue of A nearest ``guess`` by shifted inverse iteration, or None.
+
+    On the balanced matrix (``scipy.linalg.matrix_balance``: a diagonal similarity,
+    the same eigenvalues with entries of like size) z <- (A - sigma I)^-1 z,
+    sigma = ``guess``, converges to the eigenvector of the eigenvalue nearest sigma
+    at the rate |lambda_1 - sigma| / |lambda_2 - sigma| (fixed seeded start). It
+    stops once the residual ||A z - lambda z|| of the Rayleigh estimate is below
+    8 eps ||A||_1, a backward error like the QR algorithm's; None when that takes
+    more than INVERSE_ITERATIONS steps (two nearly equidistant eigenvalues) or the
+    shifted matrix is singular to working precision.
+    """
+    B, _ = scipy.linalg.matrix_balance(A, permute=False)
+    n = B.shape[0]
+    shifted = B - guess * np.eye(n)
+    try:
+        lu = scipy.linalg.lu_factor(shifted, check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    if not np.all(np.isfinite(lu[0])) or np.min(np.abs(np.diag(lu[0]))) == 0.0:
+        return None
+    x = np.random.default_rng(0).standard_normal(n).astype(complex)
+    x /= np.linalg.norm(x)
+    tol = 8.0 * np.finfo(float).eps * np.linalg.norm(B, 1)
+    for step in range(INVERSE_ITERATIONS):
+        y = scipy.linalg.lu_solve(lu, x, check_finite=False)
+        size = np.linalg.norm(y)
+        if not np.isfinite(size) or size == 0.0:
+            return None
+        z = y / size
+        mu = np.vdot(z, x) / size  # z^H (B - sigma I) z: lambda - sigma
+        residual = np.linalg.norm(x / size - mu * z)  # ||(B - sigma I) z - mu z||
+        x = z
+        if step >= 1 and residual <= tol:
+            return complex(guess + mu)
+    return None
+
+
 def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
-    """The root at q closest to ``guess`` (eigenvalues only: the cheap refinement path)."""
+    """The root at q closest to ``guess`` (eigenvalues only: the cheap refinement path).
+
+    Large state matrices (order >= INVERSE_ITERATION_FROM) first try
+    ``inverse_iteration``; otherwise, and when it does not converge, all eigenvalues.
+    """
     A, _ = ae.state_matrix(q)
     _check(A, q)
+    if A.shape[0] >= INVERSE_ITERATION_FROM:
+        lam_near = inverse_iteration(A, guess)
+        if lam_near is not None:
+            return lam_near
     try:
         lam = scipy.linalg.eigvals(A, check_finite=False)
     except (np.linalg.LinAlgError, ValueError) as exc:

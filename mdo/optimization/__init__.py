@@ -1,5 +1,5 @@
-"""Optimization: eigenvalue sensitivities, design variables, convex subproblems, the flutter NLP
-and the weight-allocation LP.
+"""Optimization: eigenvalue sensitivities, design variables, convex subproblems, the flutter NLP,
+the weight-allocation LP and the ply-count sizing (MILP).
 
 This file re-exports nothing: import the modules.
 """

@@ -239,10 +239,17 @@ def trust_region_lp(
 
 
 def _factor(B: np.ndarray) -> np.ndarray:
-    """L with L^T L = B (B positive semi-definite; zero stays zero)."""
+    """L with L^T L = B+, the positive semi-definite part of B (zero stays zero).
+
+    The damped BFGS update keeps B positive semi-definite in exact arithmetic;
+    on large design spaces (198 variables) rounding leaves eigenvalues below
+    -1e-12 trace(B), where a Cholesky factorisation fails. L = diag(sqrt(w+)) V^T
+    from B = V diag(w) V^T drops them.
+    """
     if not np.any(B):
         return B
-    return np.linalg.cholesky(B + 1e-12 * np.trace(B) * np.eye(len(B))).T
+    w, V = np.linalg.eigh(0.5 * (B + B.T))
+    return np.sqrt(np.clip(w, 0.0, None))[:, None] * V.T
 
 
 def _bfgs(B: np.ndarray, s: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -1,8 +1,10 @@
 """Design variables: which entries of the parameter vector p the optimizer moves.
 
 A design variable is either one Bernstein control value of a thickness field
-or a ply angle; linked layers share one variable. p = p_fixed + P x with a
-constant 0/1 matrix P, x in problem units (length, rad). Bounds on control
+or a ply angle; linked layers share one variable, and a ply angle may be
+linked with the opposite sign (a +theta/-theta pair: layer -j gets minus the
+variable). p = p_fixed + P x with a constant matrix P of entries 0, 1 and
+(angles only) -1, x in problem units (length, rad). Bounds on control
 values bound the thickness everywhere (convex hull), so the minimum gauge
 holds over the whole planform, not only at control points. The laminate weight
 is linear in x and evaluated exactly (the Gauss rule integrates the
@@ -30,7 +32,9 @@ class VariableGroup:
     kind : str
         ``"thickness"`` (every control value of the layers' fields) or ``"angle"``.
     layers : tuple of int
-        Layers (from 1 at the midplane) that share these variables.
+        Layers (from 1 at the midplane) that share these variables; -j (angles
+        only, not first) links layer j with the opposite sign: its ply angle is
+        minus the variable.
     lower, upper : float
         Bounds [length] or [rad].
     degree : tuple of int or None
@@ -55,7 +59,7 @@ class DesignSpace:
     units : tuple of str
         Unit of each variable.
     P : np.ndarray
-        (len(p), len(x)) 0/1 matrix.
+        (len(p), len(x)) matrix of 0, 1 and -1 (angles linked with the opposite sign).
     p_fixed : np.ndarray
         p with the design entries zeroed.
     x0, lower, upper : np.ndarray
@@ -115,11 +119,18 @@ def prepare_aircraft(aircraft: Aircraft, groups: list[VariableGroup]) -> Aircraf
 def design_space(
     aircraft: Aircraft, layout: ParameterLayout, p0: np.ndarray, groups: list[VariableGroup]
 ) -> DesignSpace:
-    """Build the map x -> p for ``groups`` (linked layers must have equal field shapes)."""
-    columns, names, units, x0, lo, hi, scale = [], [], [], [], [], [], []
+    """Build the map x -> p for ``groups`` (linked layers must have equal field shapes).
+
+    A linked variable starts at the signed mean of its entries, x0 = mean(sign_i p0_i),
+    and its bounds are those of the first layer's value: a layer linked with the
+    opposite sign lies in [-upper, -lower].
+    """
+    columns, signs, names, units, x0, lo, hi, scale = [], [], [], [], [], [], [], []
     length = aircraft.units.length
     for g in groups:
         if g.kind == "thickness":
+            if min(g.layers) < 1:
+                raise ValueError("thickness variables link layers with the same sign only")
             slices = [layout.thickness[j - 1] for j in g.layers]
             sizes = {sl.stop - sl.start for sl in slices}
             if len(sizes) != 1:
@@ -129,6 +140,7 @@ def design_space(
             for k in range(sizes.pop()):
                 idx = [sl.start + k for sl in slices]
                 columns.append(idx)
+                signs.append([1.0] * len(idx))
                 names.append(layout.names[idx[0]])
                 units.append(length)
                 start = float(np.mean(p0[idx]))
@@ -137,11 +149,13 @@ def design_space(
                 lo.append(g.lower)
                 hi.append(g.upper)
         else:
-            idx = [layout.angle[j - 1] for j in g.layers]
+            idx = [layout.angle[abs(j) - 1] for j in g.layers]
+            sign = [1.0 if j > 0 else -1.0 for j in g.layers]
             columns.append(idx)
+            signs.append(sign)
             names.append(layout.names[idx[0]])
             units.append("rad")
-            x0.append(float(np.mean(p0[idx])))
+            x0.append(float(np.mean(np.array(sign) * p0[idx])))
             scale.append(1.0)
             lo.append(g.lower)
             hi.append(g.upper)
@@ -150,9 +164,9 @@ def design_space(
         twice = next(i for i in flat if flat.count(i) > 1)
         raise ValueError(f"parameter {layout.names[twice]} is in two design variables")
     P = np.zeros((len(p0), len(columns)))
-    for c, idx in enumerate(columns):
-        P[idx, c] = 1.0
-    p_fixed = p0 * (P.sum(axis=1) == 0)
+    for c, (idx, sign) in enumerate(zip(columns, signs, strict=True)):
+        P[idx, c] = sign
+    p_fixed = p0 * (np.abs(P).sum(axis=1) == 0)
     return DesignSpace(
         tuple(names),
         tuple(units),

@@ -31,10 +31,11 @@ from mdo.optimization.sensitivities import (
     DampingSpec,
     DesignDamping,
     DesignDampingCallback,
-    FrequencyCallback,
-    MatrixDerivatives,
+    DesignFrequencies,
+    DesignFrequencyCallback,
+    Root,
     elastic_frequencies,
-    root_gradient,
+    root_design_gradients,
 )
 from mdo.refinement import finer
 from mdo.structure.model import StructuralModel, build_structural_model
@@ -383,7 +384,7 @@ class _NLP:
     problem: dict[str, Any]
     bounds: dict[str, np.ndarray]
     damping: DesignDampingCallback
-    frequencies: FrequencyCallback | None
+    frequencies: DesignFrequencyCallback | None
 
 
 def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start) -> _NLP:
@@ -418,9 +419,8 @@ def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, sta
         cons.append((weight, [-np.inf], [spec.weight_budget / start.weight0]))
     fcb = None
     if spec.frequency_constrained:
-        fcb = FrequencyCallback("frequencies", model.evaluate()["M"].shape[0], model.rigid, 2)
-        mats = model.function.call({"p": p})
-        freqs = fcb(ca.vertcat(ca.vec(mats["M"]), ca.vec(mats["Kc"])))
+        fcb = DesignFrequencyCallback("frequencies", DesignFrequencies(model, space, 2))
+        freqs = fcb(z)
         if spec.min_first_hz is not None:
             cons.append((freqs[0] / spec.min_first_hz, [1.0], [np.inf]))
         if spec.min_separation_hz is not None:
@@ -700,18 +700,14 @@ def flutter_gradient(
 ) -> np.ndarray:
     """d q_F / dx at a simple flutter root, by the implicit function theorem.
 
-    Re lambda(q_F(x), x) = 0 gives dq_F/dx = -(d Re lambda/dx) / (d Re lambda/dq);
-    d lambda / d(matrices) from the eigenvector formula of ``sensitivities``, the
-    matrices' derivatives by complex step (``MatrixDerivatives``).
+    Re lambda(q_F(x), x) = 0 gives dq_F/dx = -(d Re lambda/dx) / (d Re lambda/dq),
+    both from the eigenvectors of the root by the adjoint contraction
+    (``sensitivities.root_design_gradients``).
     """
     if result.q_flutter is None:
         raise AnalysisError("no flutter point to differentiate")
     mats = model.evaluate(space.p(x))
     q = result.q_flutter
     lam = next(c.lam for c in result.crossings if c.q == q)
-    d = root_gradient(
-        mats["M"], mats["Kc"], mats["KA"], mats["H"], model.flight.airspeed, q, 1.0, complex(lam)
-    )
-    _, dv_dx = MatrixDerivatives(model, space).jacobian(x)
-    d_re_dx = d[:-1].real @ dv_dx
-    return -d_re_dx / d[-1].real
+    d_x, d_q = root_design_gradients(model, space, x, mats, [Root(complex(lam), q, 1.0)])
+    return -d_x[0] / d_q[0]

@@ -1,25 +1,30 @@
-"""Eigenvalue sensitivities for the optimizer: a CasADi Callback with an exact Jacobian.
+"""Eigenvalue sensitivities for the optimizer: CasADi Callbacks with exact Jacobians.
 
 CasADi has no derivative-carrying eigen-solver for non-symmetric matrices, so
-the damping of the flutter eigenproblem enters the graph through
-``DampingCallback``: input v = [vec(M), vec(K_c), vec(K_A/q), vec(H/q), beta]
-(column-major), output the damping measures g = Re(lambda) / omega_ref of the
-K least-damped roots at each level q_k = s_k beta (omega_ref: the baseline's
-first elastic frequency, a constant), sorted in descending order at each
-level (no mode tracking: the order statistics are continuous functions of v).
-The Jacobian dg/dv comes from the left and right eigenvectors of the quadratic
+the damping of the flutter eigenproblem enters the NLP through a Callback:
+the damping measures g = Re(lambda) / omega_ref of the K least-damped roots at
+each level q_k = s_k beta (omega_ref: the baseline's first elastic frequency,
+a constant), sorted in descending order at each level (no mode tracking: the
+order statistics are continuous functions of the design). Each root's
+derivative comes from the right and left eigenvectors a, b of the quadratic
 problem T(lambda) a = 0, T = lambda^2 M + lambda (q/U) H + K_c + q K_A:
 
-    d lambda = -b^H dT a / (b^H T'(lambda) a),   T' = 2 lambda M + (q/U) H,
+    d lambda = -b^H dT a / (b^H T'(lambda) a),   T' = 2 lambda M + (q/U) H.
 
-and ``DesignDamping`` multiplies it by the forward derivatives of the
-matrices in the design directions (one CasADi Function of the structural
-graph), so the cost of the eigen-derivatives does not grow with the number of
-design variables (docs/optimization.md).
+``DesignDampingCallback`` (what the NLP uses) takes the scaled design vector:
+``DesignDamping`` contracts the rank-one weight conj(b) a^T with the pointwise
+fields of the model in reverse (``mdo.optimization.adjoint``), so the
+Jacobian costs about the same for 16 or 200 design variables
+(docs/optimization.md). ``DampingCallback`` takes the matrices themselves,
+v = [vec(M), vec(K_c), vec(K_A/q), vec(H/q), beta], and ``MatrixDerivatives``
+their complex-step derivatives in the design directions: the independent
+reference of the tests. The natural frequencies of the frequency constraints
+have the same adjoint (``DesignFrequencies``).
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import casadi as ca
@@ -27,6 +32,7 @@ import numpy as np
 import scipy.linalg
 
 from mdo.aeroelastic.flutter import Aeroelastic
+from mdo.optimization.adjoint import Sensitivity, Tables, tables
 from mdo.optimization.design import DesignSpace
 from mdo.structure.model import StructuralModel
 from mdo.structure.modes import AnalysisError
@@ -66,10 +72,34 @@ def _unpack(v: np.ndarray, m: int) -> tuple[np.ndarray, ...]:
     return (*blocks, float(v[4 * m * m]))
 
 
-def damping_values(
-    spec: DampingSpec, v: np.ndarray, m: int, jacobian: bool
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """g (levels x K, flattened level by level) and optionally dg/dv.
+@dataclass(frozen=True)
+class Root:
+    """One constrained root lambda of T(lambda) at q = s beta.
+
+    Attributes
+    ----------
+    lam : complex
+        The root [rad/s].
+    q : float
+        Dynamic pressure of its level [force/length^2].
+    s : float
+        The level's fraction of beta.
+    """
+
+    lam: complex
+    q: float
+    s: float
+
+
+def least_damped(
+    spec: DampingSpec,
+    M: np.ndarray,
+    Kc: np.ndarray,
+    KA: np.ndarray,
+    H: np.ndarray,
+    beta: float,
+) -> tuple[np.ndarray, list[Root]]:
+    """g (levels x K, flattened level by level) and the root of each entry.
 
     The K least-damped roots are chosen among the ``CANDIDATES_PER_MODE`` K
     roots of smallest modulus: the high wing modes of a fine trial space all
@@ -77,12 +107,10 @@ def damping_values(
     would constrain modes far above any flutter mechanism (with eigenvalue
     derivatives that lose their accuracy at |lambda| ~ 10^3 omega_ref).
     """
-    M, Kc, KA, H, beta = _unpack(v, m)
     ae = Aeroelastic(M, Kc, KA, H, spec.airspeed, spec.free)
-    U = spec.airspeed
     K = spec.modes
     g = np.empty(len(spec.levels) * K)
-    J = np.zeros((len(g), len(v))) if jacobian else None
+    roots: list[Root] = []
     for k, s in enumerate(spec.levels):
         q = s * beta
         A, _ = ae.state_matrix(q)
@@ -96,12 +124,82 @@ def damping_values(
         if len(order) < K:
             raise AnalysisError(f"only {len(order)} roots for {K} damping constraints")
         g[k * K : (k + 1) * K] = meas[order]
-        if not jacobian:
-            continue
-        for i, j in enumerate(order):
-            J[k * K + i] = root_gradient(M, Kc, KA, H, U, q, s, complex(lam[j])).real
-            J[k * K + i] /= spec.omega_ref
-    return g, J
+        roots += [Root(complex(lam[j]), q, s) for j in order]
+    return g, roots
+
+
+def damping_values(
+    spec: DampingSpec, v: np.ndarray, m: int, jacobian: bool
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """g of ``least_damped`` for the matrices packed in v and optionally dg/dv."""
+    M, Kc, KA, H, beta = _unpack(v, m)
+    g, roots = least_damped(spec, M, Kc, KA, H, beta)
+    if not jacobian:
+        return g, None
+    U = spec.airspeed
+    rows = [root_gradient(M, Kc, KA, H, U, r.q, r.s, r.lam).real for r in roots]
+    return g, np.array(rows) / spec.omega_ref
+
+
+#: Inverse-iteration steps of ``null_vectors`` (each multiplies the error by sigma_min / sigma_2).
+INVERSE_STEPS = 2
+
+
+def null_vectors(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit right and left null vectors (a, b) of a numerically singular T: T a ~ 0, b^H T ~ 0.
+
+    Inverse iteration on one LU factorisation of T (a tenth of the cost of the
+    SVD, to the same accuracy: the solves are backward stable, so a and b are
+    the exact null vectors of a matrix within rounding of T); the SVD only when
+    T is exactly singular in floating point.
+    """
+    n = T.shape[0]
+    start = np.cos(np.arange(1, n + 1)) + 1j * np.sin(np.arange(1, n + 1) ** 2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+        lu = scipy.linalg.lu_factor(T, check_finite=False)
+        a, b = start, start
+        with np.errstate(all="ignore"):
+            for _ in range(INVERSE_STEPS):
+                a = scipy.linalg.lu_solve(lu, a, check_finite=False)
+                b = scipy.linalg.lu_solve(lu, b, trans=2, check_finite=False)
+                a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
+        return a, b
+    left, _, right_h = np.linalg.svd(T)
+    return right_h[-1].conj(), left[:, -1]
+
+
+@dataclass(frozen=True)
+class RootVectors:
+    """Right and left eigenvectors of T(lambda) and the denominator of d lambda.
+
+    Attributes
+    ----------
+    right, left : np.ndarray
+        a and b: T a = 0, b^H T = 0 (unit norm).
+    den : complex
+        b^H T'(lambda) a, T' = 2 lambda M + (q/U) H.
+    """
+
+    right: np.ndarray
+    left: np.ndarray
+    den: complex
+
+
+def root_vectors(
+    M: np.ndarray,
+    Kc: np.ndarray,
+    KA: np.ndarray,
+    H: np.ndarray,
+    U: float,
+    q: float,
+    lam: complex,
+) -> RootVectors:
+    """Eigenvectors of the root lambda of T(lambda) = lambda^2 M + lambda (q/U) H + K_c + q K_A."""
+    T = lam * lam * M + lam * (q / U) * H + Kc + q * KA
+    a, b = null_vectors(T)
+    return RootVectors(a, b, complex(b.conj() @ ((2.0 * lam * M + (q / U) * H) @ a)))
 
 
 def root_gradient(
@@ -115,11 +213,8 @@ def root_gradient(
     lam: complex,
 ) -> np.ndarray:
     """d lambda / dv (complex) for one simple root lambda at q = s beta."""
-    T = lam * lam * M + lam * (q / U) * H + Kc + q * KA
-    left, _, right_h = np.linalg.svd(T)
-    a = right_h[-1].conj()
-    b = left[:, -1]
-    den = b.conj() @ ((2.0 * lam * M + (q / U) * H) @ a)
+    vec = root_vectors(M, Kc, KA, H, U, q, lam)
+    a, b, den = vec.right, vec.left, vec.den
     outer = np.outer(b.conj(), a)  # D_ij = conj(b_i) a_j
     d_lam = np.concatenate(
         [
@@ -131,6 +226,55 @@ def root_gradient(
         ]
     )
     return d_lam
+
+
+def root_design_gradients(
+    model: StructuralModel,
+    space: DesignSpace,
+    x: np.ndarray,
+    mats: dict[str, np.ndarray],
+    roots: list[Root],
+    tab: Tables | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(d Re lambda / dx, d Re lambda / dq) of simple roots, by the adjoint contraction.
+
+    d lambda = -conj(b)^T (lambda^2 dM + dK_c + q dK_A + lambda (q/U) dH) a / den
+    (``root_vectors``) in every design direction at once
+    (``mdo.optimization.adjoint``), and d lambda / dq = -conj(b)^T (K_A + lambda H / U) a / den.
+
+    Parameters
+    ----------
+    model, space, x
+        The model, the design space and the design.
+    mats : dict
+        ``model.evaluate(space.p(x))``.
+    roots : list of Root
+        The roots.
+    tab : Tables, optional
+        ``adjoint.tables(model)``, if already built.
+
+    Returns
+    -------
+    np.ndarray, np.ndarray
+        (len(roots), len(x)) [rad/s per unit of x] and (len(roots),)
+        [rad/s per unit of q].
+    """
+    M, Kc, KA, H = (mats[k] for k in ("M", "Kc", "KA", "H"))
+    U = model.flight.airspeed
+    vecs = [root_vectors(M, Kc, KA, H, U, r.q, r.lam) for r in roots]
+    lam = np.array([r.lam for r in roots])
+    q = np.array([r.q for r in roots])
+    den = np.array([v.den for v in vecs])
+    left = np.column_stack([v.left.conj() for v in vecs])
+    right = np.column_stack([v.right for v in vecs])
+    coef = -np.column_stack([lam * lam, np.ones_like(lam), q + 0j, lam * q / U]) / den[:, None]
+    sens = Sensitivity(model, tab or tables(model), space.p(x), mats["K"])
+    d_x = sens.gradient(sens.weights(left, right, coef), space)
+    d_q = [
+        -(v.left.conj() @ ((r.lam * H / U + KA) @ v.right)) / v.den
+        for v, r in zip(vecs, roots, strict=True)
+    ]
+    return d_x, np.real(d_q)
 
 
 class VectorCallback(ca.Callback):
@@ -231,6 +375,15 @@ class DampingCallback(VectorCallback):
         return damping_values(self.spec, v, self.m, jacobian)
 
 
+def elastic_modes(
+    M: np.ndarray, Kc: np.ndarray, rigid: int, count: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``count`` elastic eigenvalues lambda = omega^2 [rad^2/s^2] of K phi = lambda M phi
+    and their M-normalised modes phi (columns)."""
+    lam, phi = scipy.linalg.eigh(Kc, M)
+    return lam[rigid : rigid + count], phi[:, rigid : rigid + count]
+
+
 def elastic_frequencies(
     M: np.ndarray, Kc: np.ndarray, rigid: int, count: int, jacobian: bool
 ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -240,8 +393,7 @@ def elastic_frequencies(
     phi^T M phi = 1: d lambda = phi^T (dK - lambda dM) phi, and
     d f = d lambda / (4 pi omega).
     """
-    lam, phi = scipy.linalg.eigh(Kc, M)
-    lam, phi = lam[rigid : rigid + count], phi[:, rigid : rigid + count]
+    lam, phi = elastic_modes(M, Kc, rigid, count)
     omega = np.sqrt(np.clip(lam, 0.0, None))
     f = omega / (2.0 * np.pi)
     if not jacobian:
@@ -253,19 +405,46 @@ def elastic_frequencies(
     return f, J
 
 
-class FrequencyCallback(VectorCallback):
-    """[vec(M), vec(Kc)] -> first elastic frequencies [Hz] (``elastic_frequencies``)."""
+class DesignFrequencies:
+    """The first elastic natural frequencies [Hz] of a design and their adjoint Jacobian in x.
 
-    def __init__(self, name: str, m: int, rigid: int, count: int) -> None:
-        self.m, self.rigid, self.count = m, rigid, count
-        super().__init__(name, 2 * m * m, count)
+    d f_i = phi_i^T (dK_c - lambda_i dM) phi_i / (4 pi omega_i) (``elastic_frequencies``)
+    for every design direction at once, by the adjoint contraction of the mode's
+    fields (``mdo.optimization.adjoint``).
+    """
 
-    def compute(self, v: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """Frequencies of the matrices packed in v."""
-        m = self.m
-        M = v[: m * m].reshape(m, m, order="F")
-        Kc = v[m * m :].reshape(m, m, order="F")
-        return elastic_frequencies(M, Kc, self.rigid, self.count, jacobian)
+    def __init__(self, model: StructuralModel, space: DesignSpace, count: int) -> None:
+        self.model, self.space, self.count = model, space, count
+        self._tables = tables(model)
+
+    def values(self, x: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """f at x and, with ``jacobian``, df/dx [Hz per unit of x]."""
+        p = self.space.p(x)
+        mats = self.model.evaluate(p)
+        lam, phi = elastic_modes(mats["M"], mats["Kc"], self.model.rigid, self.count)
+        omega = np.sqrt(np.clip(lam, 0.0, None))
+        f = omega / (2.0 * np.pi)
+        if not jacobian:
+            return f, None
+        scale = 1.0 / (4.0 * np.pi * omega)
+        zero = np.zeros_like(lam)
+        coef = np.column_stack([-lam * scale, scale, zero, zero]).astype(complex)
+        sens = Sensitivity(self.model, self._tables, p, mats["K"])
+        return f, sens.gradient(sens.weights(phi + 0j, phi + 0j, coef), self.space)
+
+
+class DesignFrequencyCallback(VectorCallback):
+    """z = x / scale -> the first two elastic frequencies [Hz] (``DesignFrequencies``)."""
+
+    def __init__(self, name: str, frequencies: DesignFrequencies) -> None:
+        self.frequencies = frequencies
+        super().__init__(name, frequencies.space.size, frequencies.count)
+
+    def compute(self, z: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Frequencies of the scaled design z."""
+        scale = self.frequencies.space.scale
+        f, J = self.frequencies.values(z * scale, jacobian)
+        return f, (None if J is None else J * scale)
 
 
 class MatrixDerivatives:
@@ -273,9 +452,11 @@ class MatrixDerivatives:
 
     The derivatives are complex-step directional derivatives of the model in
     the design directions (the columns of P): exact to rounding, through the
-    NumPy code of the matrices (``StructuralModel.derivatives``); measured ten
-    times faster than the forward derivatives of the CasADi graph at 100-200 w
-    functions.
+    NumPy code of the matrices (``StructuralModel.derivatives``), one
+    evaluation of every matrix per design variable. The optimizer uses the
+    adjoint contraction instead (``root_design_gradients``); this is the
+    independent reference the tests check it against
+    (``DesignDamping(..., derivatives="complex-step")``, ``tests/test_adjoint.py``).
     """
 
     def __init__(self, model: StructuralModel, space: DesignSpace) -> None:
@@ -285,29 +466,40 @@ class MatrixDerivatives:
     def _vec(mats: dict[str, np.ndarray]) -> np.ndarray:
         return np.concatenate([mats[k].ravel(order="F") for k in ("M", "Kc", "KA", "H")])
 
-    def values(self, x: np.ndarray) -> np.ndarray:
-        """v at x."""
-        return self._vec(self.model.evaluate(self.space.p(x)))
-
-    def jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(v, dv/dx) at x."""
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """dv/dx at x, (len(v), len(x))."""
         d = self.model.derivatives(self.space.p(x), self.space.P)
         cols = [self._vec({k: d[k][j] for k in d}) for j in range(self.space.size)]
-        return self.values(x), np.column_stack(cols)
+        return np.column_stack(cols)
+
+
+#: How ``DesignDamping`` differentiates: the adjoint contraction (the optimizer's) or the
+#: complex step of every matrix (the tests' reference).
+DERIVATIVES = ("adjoint", "complex-step")
 
 
 class DesignDamping:
     """Damping measures and their exact Jacobians in the design variables x.
 
-    dg/dx = dg/dv dv/dx: the matrices' derivatives in the design directions
-    (``MatrixDerivatives``), then the eigenvalue derivatives of
-    ``damping_values``.
+    ``derivatives = "adjoint"`` (what the optimizer uses): dg/dx from the
+    eigenvectors of each constrained root contracted with the field Jacobian
+    (``root_design_gradients``), a cost that hardly grows with the number of
+    variables. ``"complex-step"``: dg/dv dv/dx with the complex-step
+    derivatives of every matrix (``MatrixDerivatives``), one evaluation of
+    the model per variable; the reference of the tests.
     """
 
-    def __init__(self, model: StructuralModel, space: DesignSpace, spec: DampingSpec) -> None:
-        self.space, self.spec = space, spec
-        self.m = model.evaluate()["M"].shape[0]
-        self._matrices = MatrixDerivatives(model, space)
+    def __init__(
+        self,
+        model: StructuralModel,
+        space: DesignSpace,
+        spec: DampingSpec,
+        derivatives: str = "adjoint",
+    ) -> None:
+        if derivatives not in DERIVATIVES:
+            raise ValueError(f"derivatives must be one of {DERIVATIVES} (got {derivatives!r})")
+        self.model, self.space, self.spec, self.derivatives = model, space, spec, derivatives
+        self._tables = tables(model)
         self.evaluations = 0
 
     def values(
@@ -315,14 +507,20 @@ class DesignDamping:
     ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         """g at (x, beta) and, with ``jacobian``, (dg/dx, dg/dbeta)."""
         self.evaluations += 1
-        if jacobian:
-            v, dv = self._matrices.jacobian(x)
-        else:
-            v, dv = self._matrices.values(x), None
-        g, J = damping_values(self.spec, np.append(v.ravel(), beta), self.m, jacobian)
+        mats = self.model.evaluate(self.space.p(x))
+        M, Kc, KA, H = (mats[k] for k in ("M", "Kc", "KA", "H"))
+        g, roots = least_damped(self.spec, M, Kc, KA, H, beta)
         if not jacobian:
             return g, None, None
-        return g, J[:, :-1] @ dv, J[:, -1]
+        w = self.spec.omega_ref
+        if self.derivatives == "complex-step":
+            U = self.spec.airspeed
+            J = np.array([root_gradient(M, Kc, KA, H, U, r.q, r.s, r.lam).real for r in roots])
+            dv = MatrixDerivatives(self.model, self.space).jacobian(x)
+            return g, J[:, :-1] @ dv / w, J[:, -1] / w
+        d_x, d_q = root_design_gradients(self.model, self.space, x, mats, roots, self._tables)
+        s = np.array([r.s for r in roots])
+        return g, d_x / w, s * d_q / w
 
 
 class DesignDampingCallback(VectorCallback):

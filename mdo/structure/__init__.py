@@ -1,5 +1,5 @@
-"""The plate model: planform, materials and laminate, trial functions, discretisation levels,
-quadrature, assembly, the parametrised model and free vibration.
+"""The plate model: planform, materials and laminate, zoned laminates, trial functions,
+discretisation levels, quadrature, assembly, the parametrised model and free vibration.
 
 This file re-exports nothing: import the modules.
 """

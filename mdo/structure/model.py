@@ -23,6 +23,7 @@ from mdo.structure.assembly import condense, elastic_stiffness, embed_rigid, mas
 from mdo.structure.basis import TrialSpace, trial_space
 from mdo.structure.laminate import fibre_angle_from_x, mass_per_area, stiffness_fields
 from mdo.structure.quadrature import Quadrature, trapezoid_quadrature
+from mdo.structure.zones import field_breaks
 
 
 @dataclass(frozen=True)
@@ -94,6 +95,49 @@ def half_thickness_slope(
     return slope
 
 
+def point_fields(
+    aircraft: Aircraft, angles: list[Any], thicknesses: list[Any]
+) -> tuple[dict[str, Any], dict[str, Any], Any]:
+    """Stiffness and mass fields of the laminate, point by point.
+
+    Parameters
+    ----------
+    aircraft : Aircraft
+        Materials, planform, shear correction and non-structural mass.
+    angles : list
+        Each layer's ply angle from the midchord line [rad].
+    thicknesses : list
+        Each layer's thickness at the points (one side of the midplane) [length].
+
+    Returns
+    -------
+    D, A : dict
+        Bending [force*length] and transverse-shear [force/length] stiffness
+        fields of Eq. (12) (``stiffness_fields``), keys ``D_KEYS``, ``A_KEYS``.
+    m : array or CasADi column
+        Mass per unit area m = 2 sum_j rho_j t_j + m_ns [mass/length^2].
+    """
+    materials = [layer.material for layer in aircraft.layers]
+    thetas = [fibre_angle_from_x(a, aircraft.planform.midchord_sweep) for a in angles]
+    D, A = stiffness_fields(materials, thetas, thicknesses, aircraft.shear_correction)
+    m = mass_per_area(materials, thicknesses) + aircraft.nonstructural_mass_per_area
+    return D, A, m
+
+
+def mass_properties(aircraft: Aircraft, quad: Quadrature, m: Any) -> tuple[Any, Any, Any]:
+    """(wing mass, x_C, x_R) of the mass per area ``m`` at the Gauss points.
+
+    wing mass = sum_g W_g m_g; x_C = (m_f x_f + sum_g W_g m_g x_g) / (m_f + wing mass),
+    the system mass centre; x_R = x_C unless the file fixes the reference point [length].
+    """
+    fus = aircraft.fuselage
+    wm = quad.weight * m
+    wing_mass = bk.total(wm)
+    x_cm = (fus.mass * fus.x_cg + bk.total(wm * quad.x)) / (fus.mass + wing_mass)
+    x_ref = x_cm if aircraft.reference_point is None else aircraft.reference_point
+    return wing_mass, x_cm, x_ref
+
+
 def structural_matrices(
     aircraft: Aircraft, quad: Quadrature, space: TrialSpace, layout: ParameterLayout, p: Any
 ) -> dict[str, Any]:
@@ -109,16 +153,10 @@ def structural_matrices(
         ``x_ref``: rigid-body reference point [length];
         ``x_cm``: system mass centre x_C [length].
     """
-    materials = [layer.material for layer in aircraft.layers]
-    thetas = [fibre_angle_from_x(p[i], aircraft.planform.midchord_sweep) for i in layout.angle]
     t = layer_thicknesses(aircraft, layout, p, quad.xi, quad.eta)
-    D, A = stiffness_fields(materials, thetas, t, aircraft.shear_correction)
-    m = mass_per_area(materials, t) + aircraft.nonstructural_mass_per_area
+    D, A, m = point_fields(aircraft, [p[i] for i in layout.angle], t)
+    wing_mass, x_cm, x_ref = mass_properties(aircraft, quad, m)
     fus = aircraft.fuselage
-    wm = quad.weight * m
-    wing_mass = bk.total(wm)
-    x_cm = (fus.mass * fus.x_cg + bk.total(wm * quad.x)) / (fus.mass + wing_mass)
-    x_ref = x_cm if aircraft.reference_point is None else aircraft.reference_point
     free = fus.boundary == "free"
     rigid = (fus.mass, fus.pitch_inertia, fus.x_cg) if free else None
     M = mass_matrix(space, quad.weight, quad.x, m, rigid, x_ref, quad.shape)
@@ -167,9 +205,10 @@ class StructuralModel:
 
     ``evaluate`` runs ``structural_matrices`` / ``aeroelastic_matrices`` on
     NumPy numbers (BLAS, fast: what analyses use) and ``derivatives`` on
-    complex ones (exact directional derivatives for the optimizer);
+    complex ones (exact directional derivatives: the tests' reference for the
+    optimizer's adjoint derivatives, ``mdo.optimization.adjoint``);
     ``function`` is the same code traced into a CasADi graph, built on first
-    use (the frequency constraints of the NLP).
+    use (the tests check the chain rule through it).
 
     Attributes
     ----------
@@ -257,7 +296,9 @@ def build_structural_model(aircraft: Aircraft, flight: Flight | None = None) -> 
     """
     pf = aircraft.planform
     ritz = aircraft.ritz
-    quad = trapezoid_quadrature(pf, *ritz.quadrature, ritz.edge_strips)
+    quad = trapezoid_quadrature(
+        pf, *ritz.quadrature, ritz.edge_strips, field_breaks(aircraft.layers)
+    )
     space = trial_space(pf, ritz.basis, ritz.size, quad.xi, quad.eta, ritz.edge_layers)
     layout = parameter_layout(aircraft)
     return StructuralModel(aircraft, quad, space, layout, nominal_parameters(aircraft), flight)

@@ -53,31 +53,50 @@ def gauss_unit(order: int) -> tuple[np.ndarray, np.ndarray]:
 EDGE_POINTS = 10
 
 
-def graded_unit(order: int, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
+def graded_unit(
+    order: int, low: float, high: float, breaks: tuple[float, ...] = ()
+) -> tuple[np.ndarray, np.ndarray]:
     """Composite Gauss rule on [0, 1]: ``EDGE_POINTS`` on [0, low] and on [1 - high, 1],
-    ``order`` points in between (no strip where the width is 0)."""
+    ``order`` points in between (no strip where the width is 0).
+
+    ``breaks`` (points inside (0, 1), e.g. the zone edges of a zoned laminate) split
+    the pieces further: every piece between consecutive break points gets its own
+    rule of the same number of points, so a field that is polynomial on each piece
+    is integrated as exactly as a polynomial over the whole interval.
+    """
+    edges = {0.0, 1.0, *(b for b in breaks if 0.0 < b < 1.0)}
+    if low > 0.0:
+        edges.add(low)
+    if high > 0.0:
+        edges.add(1.0 - high)
+    points = sorted(edges)
     pieces = []
-    for a, b, n in (
-        (0.0, low, EDGE_POINTS),
-        (low, 1.0 - high, order),
-        (1.0 - high, 1.0, EDGE_POINTS),
-    ):
-        if b > a:
-            u, w = gauss_unit(n)
-            pieces.append((a + (b - a) * u, (b - a) * w))
+    for a, b in zip(points, points[1:], strict=False):
+        if b - a <= 1e-14:
+            continue
+        in_strip = b <= low + 1e-14 or a >= 1.0 - high - 1e-14
+        u, w = gauss_unit(EDGE_POINTS if in_strip else order)
+        pieces.append((a + (b - a) * u, (b - a) * w))
     return np.concatenate([p[0] for p in pieces]), np.concatenate([p[1] for p in pieces])
 
 
 def trapezoid_quadrature(
-    planform: Planform, order_xi: int, order_eta: int, edges: tuple[float, float] = (0.0, 0.0)
+    planform: Planform,
+    order_xi: int,
+    order_eta: int,
+    edges: tuple[float, float] = (0.0, 0.0),
+    breaks: tuple[tuple[float, ...], tuple[float, ...]] = ((), ()),
 ) -> Quadrature:
     """Tensor Gauss rule with order_xi chordwise and order_eta spanwise points.
 
     ``edges`` = (a, b) adds graded strips of mapped width a along the leading
     and trailing edges and b along the tip, for the edge-layer functions.
+    ``breaks`` = (chordwise, spanwise) break points (the zone edges of zoned
+    layers, ``mdo.structure.zones.field_breaks``): the rule is composite, with
+    order_xi (order_eta) points between consecutive breaks.
     """
-    u, wu = graded_unit(order_xi, edges[0], edges[0])
-    v, wv = graded_unit(order_eta, 0.0, edges[1])
+    u, wu = graded_unit(order_xi, edges[0], edges[0], tuple(breaks[0]))
+    v, wv = graded_unit(order_eta, 0.0, edges[1], tuple(breaks[1]))
     xi, eta = (a.ravel() for a in np.meshgrid(u, v))
     w = (wv[:, None] * wu[None, :]).ravel()
     x, y = planform.to_physical(xi, eta)

@@ -223,13 +223,35 @@ class ElementData:
     dtn_dx: np.ndarray
 
 
+def _zone_values(layer: Any, xi: np.ndarray, eta: np.ndarray) -> np.ndarray | None:
+    """A zoned layer's thickness at points (the value of the zone each lies in), or None
+    for a Bernstein layer: the zones are rows of eta and columns of xi between the
+    breaks of ``layer.field.grid`` (docs/plies.md), looked up here independently."""
+    grid = getattr(layer.field, "grid", None)
+    if grid is None:
+        return None
+    col = np.searchsorted(np.asarray(grid.xi_breaks[1:-1]), xi, side="right")
+    row = np.searchsorted(np.asarray(grid.eta_breaks[1:-1]), eta, side="right")
+    return np.asarray(layer.control, dtype=float)[row, col]
+
+
 def element_data(aircraft: Any, geom: Trapezoid, mesh: Mesh) -> ElementData:
-    """Layer thicknesses and dt_N/dx at the element centroids."""
+    """Layer thicknesses and dt_N/dx at the element centroids (a zoned layer: its zone's
+    thickness, no slope)."""
+    xi, eta = mesh.xi_c, mesh.eta_c
+    zoned = [_zone_values(layer, xi, eta) for layer in aircraft.layers]
     t = np.column_stack(
-        [thickness_at(layer.control, mesh.xi_c, mesh.eta_c) for layer in aircraft.layers]
+        [
+            thickness_at(layer.control, xi, eta) if z is None else z
+            for layer, z in zip(aircraft.layers, zoned, strict=True)
+        ]
     )
-    dt_dxi = sum(thickness_dxi(layer.control, mesh.xi_c, mesh.eta_c) for layer in aircraft.layers)
-    return ElementData(t, dt_dxi / geom.chord(mesh.eta_c))
+    dt_dxi = sum(
+        thickness_dxi(layer.control, xi, eta)
+        for layer, z in zip(aircraft.layers, zoned, strict=True)
+        if z is None
+    )
+    return ElementData(t, dt_dxi / geom.chord(eta))
 
 
 def fibre_angles_deg(aircraft: Any, geom: Trapezoid) -> list[float]:
