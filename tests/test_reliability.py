@@ -99,10 +99,14 @@ def test_regress_with_nothing_to_check_is_an_input_error(tmp_path, capsys, monke
 
 
 def test_ctrl_c_exits_130_with_one_line(tmp_path) -> None:
-    """SIGINT during a long command: exit 130, one line, no traceback."""
-    problem = _problem_with(tmp_path, "lambda_a_max = 150.0", "lambda_a_max = 1.5e6")
+    """SIGINT during a long command: exit 130, one line of mdo's, no traceback.
+
+    The command is the main job, ``mdo run`` on the shipped OR1 tailoring problem
+    (tens of seconds: optimization, verification, finer level); a flutter sweep to a
+    huge q, used before, now ends within the 4 s wait."""
+    problem = PROBLEMS / "or1_tailoring.toml"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mdo.cli", "flutter", str(problem), "--no-plots"],
+        [sys.executable, "-m", "mdo.cli", "run", str(problem), "--out", str(tmp_path / "out")],
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -113,7 +117,10 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path) -> None:
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == EXIT_INTERRUPTED, err
-    assert err.strip().count("\n") == 0 and "interrupted" in err and "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert "interrupted" in lines[-1] and "Traceback" not in err
+    # CasADi's own C++ warning of the interrupt inside Ipopt may precede mdo's line
+    assert all(line.startswith("CasADi - ") for line in lines[:-1]), err
 
 
 def test_q_required_met_at_minimum_gauge_returns_that_design(tmp_path) -> None:

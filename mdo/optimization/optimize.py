@@ -14,9 +14,13 @@ as such.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import signal
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -450,16 +454,49 @@ def ipopt_options(spec: OptimizationSpec) -> dict[str, Any]:
     return {**opts, **{f"ipopt.{k}": val for k, val in spec.ipopt.items()}}
 
 
+@contextlib.contextmanager
+def _interrupt_recorded() -> Iterator[list[bool]]:
+    """Record a Ctrl-C (SIGINT) during an Ipopt solve, in the main thread.
+
+    CasADi catches the KeyboardInterrupt raised in the NLP's callbacks and Ipopt
+    returns NonIpopt_Exception_Thrown, which would be reported as a failed
+    optimization; with the interrupt recorded the solve re-raises it (exit 130).
+    The previous handler is restored on exit; outside the main thread (Dask
+    workers) nothing is installed.
+    """
+    seen = [False]
+    if threading.current_thread() is not threading.main_thread():
+        yield seen
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        seen[0] = True
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield seen
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _optimize_ipopt(
     model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start
 ) -> OptimizationResult:
     """Ipopt on the NLP (exact damping gradients), then the verification of its optimum."""
     nlp = _nlp(model, space, spec, start)
     solver = ca.nlpsol("flutter_nlp", "ipopt", nlp.problem, ipopt_options(spec))
-    try:
-        sol = solver(**nlp.bounds)
-    except RuntimeError as exc:
-        detail = "; ".join(nlp.damping.failures[-1:]) or str(exc).strip().splitlines()[-1]
+    with _interrupt_recorded() as interrupted:
+        try:
+            sol = solver(**nlp.bounds)
+        except RuntimeError as exc:
+            error: RuntimeError | None = exc
+        else:
+            error = None
+    if interrupted[0]:
+        raise KeyboardInterrupt
+    if error is not None:
+        detail = "; ".join(nlp.damping.failures[-1:]) or str(error).strip().splitlines()[-1]
         return start.result(
             spec,
             status="failed",
