@@ -14,12 +14,14 @@ SLSQP run longer than ``SLSQP_SECONDS`` is stopped at the end of the
 iteration that passes it and its last iterate reported. On the large case it
 also times the convex SCP path (``solver = "scp"``, docs/convex.md).
 
-Run: python benchmarks/bench_optimize.py
+Run: python benchmarks/bench_optimize.py [or1_tailoring_large.toml ...]  (the cases of
+those problem files only; about 50 minutes for all)
 """
 
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from pathlib import Path
 
@@ -48,6 +50,7 @@ class SlsqpRun:
     """Outcome of ``slsqp``."""
 
     objective: float
+    violation: float
     evaluations: int
     iterations: int
     seconds: float
@@ -115,7 +118,10 @@ def slsqp(job: Job, q_ref: float, omega_ref: float) -> SlsqpRun:
         message = f"stopped after {iterations} iterations (time limit {SLSQP_SECONDS:.0f} s)"
     seconds = time.perf_counter() - t0
     objective = float(w[n] * q_ref) if maximise else weight(w)
-    return SlsqpRun(objective, count[0], iterations, seconds, message)
+    violation = float(np.max(damping_of(w) - bound, initial=0.0))
+    if maximise:
+        violation = max(violation, (weight(w) - spec.weight_budget) / weight0)
+    return SlsqpRun(objective, violation, count[0], iterations, seconds, message)
 
 
 #: (label, problem file, overrides).
@@ -156,9 +162,13 @@ def _objective(job: Job, res: OptimizationResult) -> float:
 
 
 def main() -> None:
-    """Print the comparison for each case, then the table."""
+    """Print the comparison for each case (those of the problem files named on the
+    command line, default all), then the table."""
     rows = []
+    chosen = sys.argv[1:]
     for label, name, overrides in CASES:
+        if chosen and name not in chosen:
+            continue
         with threadpool_limits(limits=1, user_api="blas"):
             job = prepare(ROOT / "problems" / name, {**overrides, "design.ipopt.print_level": 0})
             base = analyse_flutter(job.model, job.space.p(job.space.x0))
@@ -184,7 +194,8 @@ def main() -> None:
         )
         print(
             f"  SLSQP + FD: {what} = {theirs.objective:.6g}, {theirs.iterations} iterations, "
-            f"{theirs.evaluations} model evaluations, {theirs.seconds:.2f} s ({theirs.message})"
+            f"{theirs.evaluations} model evaluations, {theirs.seconds:.2f} s ({theirs.message});"
+            f" largest constraint violation of its last iterate {theirs.violation:.1e}"
         )
         print(
             f"  optima differ by {diff:.2e} (relative); SLSQP / mdo = {theirs.seconds / t_ours:.1f}"
