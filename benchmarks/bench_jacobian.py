@@ -26,6 +26,7 @@ import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
 
+from bench_optimize import FIFTY_VARIABLES
 from threadpoolctl import threadpool_limits
 
 from mdo.aeroelastic.flutter import analyse_flutter
@@ -41,28 +42,7 @@ REPEAT = 3
 #: (label, problem file, overrides).
 CASES = (
     ("16", "or1_tailoring.toml", {}),
-    (
-        "50",
-        "or1_tailoring.toml",
-        {
-            "design.variables": [
-                {
-                    "kind": "thickness",
-                    "layers": [4],
-                    "lower": 0.005,
-                    "upper": 0.25,
-                    "degree": [4, 4],
-                },
-                {
-                    "kind": "thickness",
-                    "layers": [5],
-                    "lower": 0.005,
-                    "upper": 0.25,
-                    "degree": [4, 4],
-                },
-            ]
-        },
-    ),
+    ("50", "or1_tailoring.toml", FIFTY_VARIABLES),
     ("198", "or1_tailoring_large.toml", {}),
 )
 

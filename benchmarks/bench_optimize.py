@@ -124,30 +124,21 @@ def slsqp(job: Job, q_ref: float, omega_ref: float) -> SlsqpRun:
     return SlsqpRun(objective, violation, count[0], iterations, seconds, message)
 
 
+#: Overrides of or1_tailoring.toml for 50 variables: layers 4 and 5 at degree (4, 4).
+FIFTY_VARIABLES = {
+    "design.variables": [
+        {"kind": "thickness", "layers": [j], "lower": 0.005, "upper": 0.25, "degree": [4, 4]}
+        for j in (4, 5)
+    ],
+}
+
 #: (label, problem file, overrides).
 CASES = (
     ("or1_tailoring, 16 variables", "or1_tailoring.toml", {}),
     (
         "or1_tailoring, layers 4 + 5 at degree (4, 4), 50 variables",
         "or1_tailoring.toml",
-        {
-            "design.variables": [
-                {
-                    "kind": "thickness",
-                    "layers": [4],
-                    "lower": 0.005,
-                    "upper": 0.25,
-                    "degree": [4, 4],
-                },
-                {
-                    "kind": "thickness",
-                    "layers": [5],
-                    "lower": 0.005,
-                    "upper": 0.25,
-                    "degree": [4, 4],
-                },
-            ],
-        },
+        FIFTY_VARIABLES,
     ),
     ("or1_tailoring_large (min-weight), 198 variables", "or1_tailoring_large.toml", {}),
 )

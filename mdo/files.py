@@ -18,6 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
+import numpy as np
 from filelock import FileLock, Timeout
 
 #: File that marks a folder as written by mdo.
@@ -30,6 +31,22 @@ LOCK_TIMEOUT = 900.0
 def json_number(value: float | None) -> float | None:
     """A number for JSON: a float, or None for None, NaN and infinity (JSON has neither)."""
     return None if value is None or not math.isfinite(value) else float(value)
+
+
+def jsonable(obj: Any) -> Any:
+    """``obj`` with NumPy scalars made Python ones and every float through ``json_number``
+    (dicts, lists and tuples recursively), ready for ``json.dumps``."""
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        return json_number(float(obj))
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
 
 
 class OutputError(ValueError):

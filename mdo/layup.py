@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from mdo.aeroelastic.flutter import analyse_flutter
-from mdo.files import json_number, replace_folder
+from mdo.files import json_number, jsonable, replace_folder
 from mdo.optimization.optimize import OptimizationResult, optimize, verification_q_max
 from mdo.optimization.plies import (
     Candidate,
@@ -487,20 +487,6 @@ def write_plies(result: PliesResult, out_dir: Path) -> dict[str, Any]:
         ]
         (tmp / "ply_table.csv").write_text(ply_table(result), encoding="utf-8")
         (tmp / "stacking.txt").write_text(stacking_text(result), encoding="utf-8")
-        (tmp / "summary.json").write_text(json.dumps(_jsonable(s), indent=2), encoding="utf-8")
+        (tmp / "summary.json").write_text(json.dumps(jsonable(s), indent=2), encoding="utf-8")
         (tmp / "report.txt").write_text(plies_report(s), encoding="utf-8")
     return s
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float | np.floating):
-        return json_number(float(obj))
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj

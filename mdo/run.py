@@ -16,9 +16,8 @@ from pathlib import Path
 from typing import Any
 
 import casadi as ca
-import numpy as np
 
-from mdo.files import json_number, replace_folder
+from mdo.files import jsonable, replace_folder
 from mdo.optimization.convex import BudgetError, check_budget
 from mdo.optimization.design import (
     DesignSpace,
@@ -285,7 +284,7 @@ def write_results(job: Job, res: OptimizationResult, out_dir: Path) -> dict[str,
             )
         plot_history(res.history, tmp / "history.png", name)
         s["plots"] = sorted(str(out_dir / p.relative_to(tmp)) for p in tmp.rglob("*.png"))
-        (tmp / "summary.json").write_text(json.dumps(_jsonable(s), indent=2), encoding="utf-8")
+        (tmp / "summary.json").write_text(json.dumps(jsonable(s), indent=2), encoding="utf-8")
         (tmp / "report.txt").write_text(report(s), encoding="utf-8")
         _carry_over(out_dir, tmp)
     return s
@@ -313,13 +312,3 @@ def _link_or_copy(src: str | Path, dst: str | Path) -> None:
         os.link(src, dst)
     except OSError:
         shutil.copy2(src, dst)
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float | np.floating):
-        return json_number(obj)
-    return obj
