@@ -193,13 +193,12 @@ def run_optimization(
 
     ``verbose=True`` prints the solver's log (Ipopt's ``print_level`` from the file).
     """
-    from mdo.optimization.optimize import optimize_converged
-    from mdo.run import prepare
+    from mdo.run import prepare, solve
 
     quiet = {} if verbose else {"design.ipopt.print_level": 0}
     with single_blas_thread():
         job = prepare(path, {**quiet, **(overrides or {})})
-        model, res = optimize_converged(job.model, job.space, job.spec)
+        model, res = solve(job)
     return Optimum(dataclasses.replace(job, model=model), res)
 
 

@@ -334,7 +334,11 @@ def cmd_envelope(args: argparse.Namespace) -> int:
         from mdo.plots import plot_envelope
 
         out_dir = _output_dir(args, problem.aircraft.name)
-        plots = [plot_envelope(result, out_dir / "envelope.png")]
+        plots = [
+            plot_envelope(
+                result.name, result.envelope, result.units, result.points, out_dir / "envelope.png"
+            )
+        ]
     summary["plots"] = [str(p) for p in plots]
     if plots:
         text = json.dumps(summary, indent=2).encode("utf-8")
@@ -505,8 +509,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Optimize a problem file and write results/NAME/."""
-    from mdo.optimization.optimize import optimize_converged
-    from mdo.run import report, write_results
+    from mdo.run import report, solve, write_results
 
     job = _prepare(args.file, _overrides(args))
     ac = job.model.aircraft
@@ -515,7 +518,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"({', '.join(job.space.names)}); solver {job.spec.solver}",
         flush=True,
     )
-    model, res = optimize_converged(job.model, job.space, job.spec)
+    model, res = solve(job)
     job = dataclasses.replace(job, model=model)
     out_dir = _output_dir(args, ac.name, claim=False)
     s = write_results(job, res, out_dir)

@@ -19,18 +19,20 @@ from mdo.aeroelastic.envelope import (
     EVERYWHERE,
     MATCHED,
     NO_FLUTTER,
-    EnvelopeResult,
+    MachPoint,
     constant_q_mach,
     eas_q,
 )
 from mdo.aeroelastic.flutter import FlutterResult
 from mdo.files import write_atomic
 from mdo.optimization.design import DesignSpace
+from mdo.problem import Envelope
 from mdo.structure.aircraft import Aircraft, lambda_a_per_q
 from mdo.structure.basis import trial_space
 from mdo.structure.model import StructuralModel
 from mdo.structure.modes import Modes
 from mdo.structure.zones import PlyRules
+from mdo.units import UnitSystem
 
 
 def mode_shape_grid(
@@ -533,16 +535,22 @@ def _save(fig: Figure, path: Path, dpi: int = 100) -> None:
     write_atomic(path, lambda f: fig.savefig(f, format=path.suffix[1:], dpi=dpi))
 
 
-def plot_envelope(result: EnvelopeResult, path: Path) -> Path:
+def plot_envelope(
+    name: str,
+    env: Envelope,
+    units: UnitSystem,
+    points: Sequence[MachPoint],
+    path: Path,
+) -> Path:
     """Altitude against Mach: the matched flutter points, the dive line (EAS = dive EAS),
     the required flutter boundary (dive EAS x (1 + margin)), the altitude band, and the
     margin of each Mach number (green: has the required margin, red: lacks it).
 
     A matched point below altitude_min (no flutter in the envelope) is a downward
     triangle on altitude_min, one above altitude_max (flutters everywhere) an upward
-    triangle on altitude_max.
+    triangle on altitude_max. ``points``: ``EnvelopeResult.points`` (a problem's
+    nominal design) or ``OptimizationResult.envelope`` (an optimum).
     """
-    env, units = result.envelope, result.units
     per_alt = ALTITUDE_UNITS[env.altitude_unit]
     h = np.linspace(env.altitude_min, env.altitude_max, 200)
     q_dive = eas_q(env.dive_eas, units)
@@ -566,7 +574,7 @@ def plot_envelope(result: EnvelopeResult, path: Path) -> Path:
     )
     for alt in (env.altitude_min, env.altitude_max):
         ax.axhline(alt / per_alt, color="0.4", ls=":", lw=1)
-    matched = [p for p in result.points if p.status == MATCHED]
+    matched = [p for p in points if p.status == MATCHED]
     if matched:
         ax.plot(
             [p.mach for p in matched],
@@ -576,7 +584,7 @@ def plot_envelope(result: EnvelopeResult, path: Path) -> Path:
             lw=1,
             label="flutter boundary (matched points)",
         )
-    for i, p in enumerate(result.points):
+    for i, p in enumerate(points):
         mark = {MATCHED: "o", NO_FLUTTER: "v"}.get(p.status, "^")
         colour = "tab:green" if p.has_margin else "tab:red"
         ax.plot(p.mach, p.altitude, mark, color=colour, ms=9, mec="k", clip_on=False)
@@ -602,7 +610,7 @@ def plot_envelope(result: EnvelopeResult, path: Path) -> Path:
     ax.set_xlabel("Mach number")
     ax.set_ylabel(f"altitude (geopotential) [{env.altitude_unit}]")
     ax.set_title(
-        f"{result.name}: matched-point flutter; EAS margin (required "
+        f"{name}: matched-point flutter\nEAS margin (required "
         f"{100.0 * env.margin:.3g} %) at each Mach number",
         fontsize=10,
     )

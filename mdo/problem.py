@@ -334,6 +334,7 @@ class DesignIn(_Strict):
     q_required: Positive | None = None
     lambda_a_required: Positive | None = None
     q_cap: Positive | None = None
+    envelope_margin: bool = False
     solver: Literal["ipopt", "scp"] = "ipopt"
     variables: Annotated[list[VariableIn], Field(min_length=1)]
     damping: DampingIn = DampingIn()
@@ -348,10 +349,21 @@ class DesignIn(_Strict):
                 raise ValueError(
                     "q_required / lambda_a_required belong to objective = 'min-weight'"
                 )
+            if self.envelope_margin:
+                raise ValueError("envelope_margin belongs to objective = 'min-weight'")
         else:
             if self.q_cap is not None:
                 raise ValueError("q_cap belongs to objective = 'max-flutter'")
-            _exactly_one(self, {"q": ("q_required",), "lambda": ("lambda_a_required",)})
+            if self.envelope_margin:
+                if self.q_required is not None or self.lambda_a_required is not None:
+                    raise ValueError(
+                        "give q_required, lambda_a_required or envelope_margin = true, not"
+                        " several: envelope_margin sets the required q at each Mach number"
+                    )
+                if self.solver == "scp":
+                    raise ValueError("envelope_margin is supported with solver = 'ipopt' only")
+            else:
+                _exactly_one(self, {"q": ("q_required",), "lambda": ("lambda_a_required",)})
             if self.weight_budget is not None or self.weight_budget_ratio is not None:
                 raise ValueError("a weight budget belongs to objective = 'max-flutter'")
         return self
@@ -791,8 +803,16 @@ def plausibility_warnings(spec: ProblemIn, path: str | Path) -> tuple[str, ...]:
 
 
 def _check_design(spec: ProblemIn, path: str | Path, flight: Flight | None) -> None:
-    """Cross-field checks of [design]: layers exist, a flight condition is given."""
-    if flight is None:
+    """Cross-field checks of [design]: layers exist, a flight condition is given
+    (``[envelope]`` for ``envelope_margin``, else ``[flight]``)."""
+    if spec.design.envelope_margin:
+        if spec.envelope is None:
+            raise ProblemError(
+                path,
+                "design.envelope_margin",
+                "needs an [envelope] section (the Mach numbers, altitudes and dive line)",
+            )
+    elif flight is None:
         raise ProblemError(path, "design", "optimization needs a [flight] section")
     count = len(spec.layers)
     for i, var in enumerate(spec.design.variables, start=1):

@@ -7,6 +7,7 @@ new ones.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -17,6 +18,7 @@ from typing import Any
 
 import casadi as ca
 
+from mdo.aeroelastic.envelope import margin_points, matched_point
 from mdo.files import jsonable, replace_folder
 from mdo.optimization.convex import BudgetError, check_budget
 from mdo.optimization.design import (
@@ -26,8 +28,14 @@ from mdo.optimization.design import (
     laminate_weight_vector,
     prepare_aircraft,
 )
-from mdo.optimization.optimize import OptimizationResult, OptimizationSpec
-from mdo.plots import plot_flutter, plot_history, plot_thickness_maps
+from mdo.optimization.optimize import (
+    CONDITION_SATURATION,
+    Condition,
+    OptimizationResult,
+    OptimizationSpec,
+    optimize_converged,
+)
+from mdo.plots import plot_envelope, plot_flutter, plot_history, plot_thickness_maps
 from mdo.problem import Problem, ProblemError, load_problem
 from mdo.refinement import refined_flutter
 from mdo.structure.aircraft import lambda_a_per_q
@@ -70,12 +78,17 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
         aircraft = prepare_aircraft(problem.aircraft, groups)
     except ValueError as exc:
         raise ProblemError(path, "design.variables", str(exc)) from None
-    if aircraft.ritz.auto and problem.flight is not None:
-        # the level whose flutter q of the start design is within ritz.tolerance
-        model = refined_flutter(aircraft, problem.flight).model
+    conditions = envelope_conditions(problem) if design.envelope_margin else ()
+    flights = [c.flight for c in conditions] or [problem.flight]
+    if aircraft.ritz.auto:
+        # the finest of the levels whose flutter q of the start design is within
+        # ritz.tolerance at each flight condition
+        refined = [refined_flutter(aircraft, f).model for f in flights]
+        model = max(refined, key=lambda m: m.space.size)
+        model = dataclasses.replace(model, flight=flights[0])
         aircraft = model.aircraft
     else:
-        model = build_structural_model(aircraft, problem.flight)
+        model = build_structural_model(aircraft, flights[0])
     try:
         space = design_space(aircraft, model.layout, model.p0, groups)
     except ValueError as exc:
@@ -87,7 +100,7 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
     if design.objective == "max-flutter" and budget is None:
         budget = design.weight_budget_ratio * weight0
     q_req = design.q_required
-    if design.objective == "min-weight" and q_req is None:
+    if design.objective == "min-weight" and q_req is None and not conditions:
         q_req = design.lambda_a_required / lambda_a_per_q(aircraft)
     try:
         check_budget(space, w_vec, budget, aircraft.units.force)
@@ -117,8 +130,50 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
         fr.min_first_hz,
         fr.min_separation_hz,
         q_cap=design.q_cap,
+        conditions=conditions,
     )
     return Job(problem, model, space, spec, groups)
+
+
+def envelope_conditions(problem: Problem) -> tuple[Condition, ...]:
+    """The requirement at each Mach number of ``[envelope]`` (``envelope_margin``):
+    flutter-free up to (1 + margin)^2 q of the envelope's largest EAS (docs/envelope.md)."""
+    points = margin_points(problem.envelope, problem.aircraft.units)
+    return tuple(
+        Condition(
+            f"Mach {pt.mach:g}",
+            # searched up to CONDITION_SATURATION q_required, where the finer-level
+            # check stops counting (the matched-point analysis searches higher)
+            dataclasses.replace(pt.flight, q_max=CONDITION_SATURATION * pt.q_required),
+            pt.q_required,
+        )
+        for pt in points
+    )
+
+
+def solve(job: Job) -> tuple[StructuralModel, OptimizationResult]:
+    """Optimize a prepared job: ``optimize_converged``, and with ``envelope_margin``
+    the matched-point envelope of the result on its final level (``mdo envelope``'s
+    analysis, ``envelope.matched_point``), an independent check of the damping
+    constraints: a Mach number without the margin fails the run.
+
+    Returns the model of the final level and the result.
+    """
+    model, res = optimize_converged(job.model, job.space, job.spec)
+    env = job.problem.envelope
+    if not job.spec.conditions or res.optimum is None:
+        return model, res
+    p = job.space.p(res.x)
+    res.envelope = tuple(matched_point(model, env, mach, p) for mach in env.mach)
+    lacking = [pt for pt in res.envelope if not pt.has_margin]
+    if res.status == "converged" and lacking:
+        res.status = "failed"
+        res.reason = "envelope: " + "; ".join(
+            f"Mach {pt.mach:g} has an EAS margin of {100 * pt.margin:+.2f} %, below"
+            f" {100 * pt.required_margin:.3g} %"
+            for pt in lacking
+        )
+    return model, res
 
 
 def _check_ipopt_options(path: str | Path, options: dict[str, Any]) -> None:
@@ -163,7 +218,10 @@ def summary(job: Job, res: OptimizationResult) -> dict[str, Any]:
             else res.weight
         ),
         "units": u.describe(),
-        "nlp_flutter_bound": {"q": res.beta, "lambda_a": res.beta * per_q},
+        # several conditions: each has its own required q (below)
+        "nlp_flutter_bound": (
+            None if res.per_condition else {"q": res.beta, "lambda_a": res.beta * per_q}
+        ),
         "flutter_before": res.baseline.to_dict() if res.baseline else None,
         "flutter_after": res.optimum.to_dict() if res.optimum else None,
         "weight_before": res.weight0,
@@ -171,6 +229,8 @@ def summary(job: Job, res: OptimizationResult) -> dict[str, Any]:
         "weight_budget": job.spec.weight_budget,
         "weight_note": f"laminate weight of both wings [{u.force}]",
         "q_required": job.spec.q_required,
+        "conditions": [c.to_dict() for c in res.per_condition],
+        "envelope": [pt.to_dict() for pt in res.envelope],
         "design": [
             {
                 "name": n,
@@ -219,7 +279,11 @@ def report(s: dict[str, Any]) -> str:
         f"  flutter q: {before['q_flutter']:.6g} -> {after.get('q_flutter') or float('nan'):.6g}"
         f" {u['pressure']} (lambda_a {before['lambda_a']:.5g} -> "
         f"{after.get('lambda_a') or float('nan'):.5g}); "
-        f"NLP bound {s['nlp_flutter_bound']['q']:.6g}",
+        + (
+            f"NLP bound {s['nlp_flutter_bound']['q']:.6g}"
+            if s["nlp_flutter_bound"]
+            else "start at the first flight condition, result at the critical one"
+        ),
         f"  mechanism: {before['mechanism']} -> {after.get('mechanism')}",
         f"  laminate weight (both wings): {s['weight_before']:.6g} -> {s['weight_after']:.6g} "
         f"{u['force']}",
@@ -241,6 +305,24 @@ def report(s: dict[str, Any]) -> str:
             f"  exchange: {s['exchange_rounds']} rounds added the damping levels s = {levels}"
             " (crossings a verification found between the grid levels)"
         )
+    if s["conditions"]:
+        lines.append("  flight conditions (flutter-free up to q_required at each):")
+        for c in s["conditions"]:
+            onset = "none" if c["q_flutter"] is None else f"{c['q_flutter']:.6g}"
+            lines.append(
+                f"    {c['label']:>10}: q_required {c['q_required']:.6g}, first onset {onset}"
+                f" {u['pressure']} (searched to {c['q_searched']:.6g}), "
+                + ("met" if c["ok"] else f"NOT MET: {c['reason']}")
+            )
+    if s["envelope"]:
+        lines.append("  envelope of the result (matched points, mdo envelope's analysis):")
+        for pt in s["envelope"]:
+            bound = " (lower bound)" if pt["margin_is_lower_bound"] else ""
+            lines.append(
+                f"    Mach {pt['mach']:g}: {pt['status']}, EAS margin {100 * pt['margin']:+.2f} %"
+                f"{bound} (required {100 * pt['required_margin']:.3g} %), {pt['mechanism']}"
+                + ("" if pt["has_margin"] else "  LACKS MARGIN")
+            )
     lines.append("  active: " + (", ".join(s["active_constraints"]) or "none"))
     d = s["discretisation"]
     if d.get("finer_level"):
@@ -283,6 +365,9 @@ def write_results(job: Job, res: OptimizationResult, out_dir: Path) -> dict[str,
                 title,
             )
         plot_history(res.history, tmp / "history.png", name)
+        if res.envelope:
+            env, units = job.problem.envelope, job.model.aircraft.units
+            plot_envelope(f"{title} {final}", env, units, res.envelope, tmp / "envelope.png")
         s["plots"] = sorted(str(out_dir / p.relative_to(tmp)) for p in tmp.rglob("*.png"))
         (tmp / "summary.json").write_text(json.dumps(jsonable(s), indent=2), encoding="utf-8")
         (tmp / "report.txt").write_text(report(s), encoding="utf-8")

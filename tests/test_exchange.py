@@ -14,7 +14,7 @@ from mdo.optimization.optimize import EXCHANGE_CLUSTER, OptimizationSpec, missed
 
 def _candidate(status: str, reason: str, beta: float, crossings: list[tuple[float, str]]):
     fr = SimpleNamespace(crossings=[Crossing(q, kind, 0, "mode", 0j) for q, kind in crossings])
-    return SimpleNamespace(status=status, reason=reason, beta=beta, optimum=fr)
+    return SimpleNamespace(status=status, reason=reason, beta=beta, optimum=fr, per_condition=())
 
 
 def test_a_hump_between_levels_is_sampled_on_both_sides_and_inside() -> None:

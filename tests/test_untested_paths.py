@@ -22,6 +22,7 @@ from conftest import COARSE, PROBLEMS
 
 import mdo.cli as cli
 import mdo.optimization.optimize as mo
+import mdo.run
 from mdo.aeroelastic.flutter import analyse_flutter
 from mdo.files import MARKER, stale_temporaries
 from mdo.optimization.sensitivities import elastic_frequencies
@@ -77,9 +78,8 @@ def test_unexpected_exception_exits_3_with_one_line(
     def boom(*args: object, **kwargs: object) -> None:
         raise RuntimeError("injected failure")
 
-    # cmd_run calls it after prepare (imported inside the command, or at the top of mdo.cli)
-    monkeypatch.setattr(mo, "optimize_converged", boom)
-    monkeypatch.setattr(cli, "optimize_converged", boom, raising=False)
+    # cmd_run calls it (through mdo.run.solve) after prepare
+    monkeypatch.setattr(mdo.run, "optimize_converged", boom)
     monkeypatch.delenv(cli.DEBUG_ENV, raising=False)
     code, stdout, stderr = _main(["run", str(path), "--out", str(out)])
     assert code == cli.EXIT_ANALYSIS == 3

@@ -125,6 +125,52 @@ def constant_q_mach(q: float, altitudes: np.ndarray, units: UnitSystem) -> np.nd
 
 
 @dataclass(frozen=True)
+class MarginPoint:
+    """The corner of the enlarged envelope at one Mach number, a requirement of
+    ``objective = "min-weight"`` with ``envelope_margin`` (docs/envelope.md).
+
+    Attributes
+    ----------
+    mach : float
+        Mach number M.
+    q_required : float
+        (1 + margin)^2 q_lim with q_lim = rho_0 EAS_lim^2 / 2: the wing must be
+        flutter-free up to it at M [force/length^2].
+    altitude : float
+        Altitude whose airspeed U = M a(h) the requirement is checked at [m]: where
+        q_atm(M, h) = q_required, clipped to the altitude band.
+    flight : Flight
+        The flight condition at M and ``altitude``.
+    """
+
+    mach: float
+    q_required: float
+    altitude: float
+    flight: Flight
+
+
+def margin_points(env: Envelope, units: UnitSystem) -> tuple[MarginPoint, ...]:
+    """The requirement at every Mach number of the envelope: flutter-free up to
+    q_required = (1 + margin)^2 rho_0 EAS_lim(M)^2 / 2.
+
+    A sweep at the airspeed of the altitude where the atmosphere reaches
+    q_required, stable up to it, puts the matched point below that altitude, so
+    ``matched_point`` then finds at least the margin. Where that altitude lies
+    outside the band (below it when the sea-level EAS is the limit), the band's
+    end is used, as ``matched_point`` does (q_F changes little with U).
+    """
+    out = []
+    for mach in env.mach:
+        q_req = (1.0 + env.margin) ** 2 * eas_q(eas_limit(env, mach, units), units)
+        lo, hi = env.altitude_min, env.altitude_max
+        h = altitude_of_q(mach, q_req, lo, hi, units)
+        if h is None:
+            h = lo if q_req > atmosphere_q(mach, lo, units) else hi
+        out.append(MarginPoint(mach, q_req, h, flight(env, mach, h, units)))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
 class MachPoint:
     """Matched-point flutter at one Mach number (altitudes and EAS in the file's units).
 
@@ -215,11 +261,14 @@ class MachPoint:
         }
 
 
-def matched_point(model: StructuralModel, env: Envelope, mach: float) -> MachPoint:
+def matched_point(
+    model: StructuralModel, env: Envelope, mach: float, p: np.ndarray | None = None
+) -> MachPoint:
     """Matched-point flutter at M on the level of ``model`` (module docstring).
 
-    Each evaluation is one ``analyse_flutter`` of ``model`` with the flight
-    condition of an altitude (the structural tables are reused).
+    Each evaluation is one ``analyse_flutter`` of ``model`` (design parameters
+    ``p``, default the nominal ones) with the flight condition of an altitude
+    (the structural tables are reused).
     """
     units = model.aircraft.units
     q_top = search_top(env, mach, units)
@@ -228,7 +277,7 @@ def matched_point(model: StructuralModel, env: Envelope, mach: float) -> MachPoi
     def flutter_at(h: float) -> FlutterResult:
         if h not in runs:
             at_h = dataclasses.replace(model, flight=flight(env, mach, h, units))
-            runs[h] = analyse_flutter(at_h)
+            runs[h] = analyse_flutter(at_h, p)
         return runs[h]
 
     def gap(h: float) -> float:

@@ -17,6 +17,7 @@ from mdo.aeroelastic.flutter import analyse_flutter
 from mdo.optimization.convex import Allocation, allocate, weight_coefficients
 from mdo.optimization.design import laminate_weight_vector
 from mdo.optimization.optimize import flutter_gradient
+from mdo.problem import ProblemError
 from mdo.run import Job
 from mdo.structure.modes import AnalysisError
 
@@ -93,7 +94,15 @@ class WeightAllocation:
 
 def weight_allocation(job: Job, extra: float | None, radius: float) -> WeightAllocation:
     """The allocation LP at ``job``'s start design (``extra`` default: DEFAULT_EXTRA of
-    the designed weight); raises AnalysisError when the design has no flutter q."""
+    the designed weight); raises AnalysisError when the design has no flutter q and
+    ProblemError when the requirement is an envelope (``design.envelope_margin``)."""
+    if job.spec.conditions:
+        raise ProblemError(
+            job.problem.path,
+            "design.envelope_margin",
+            "mdo allocate differentiates the flutter q at one flight condition ([flight]);"
+            " this file's requirement is its envelope",
+        )
     model, space = job.model, job.space
     x = space.x0
     res = analyse_flutter(model, space.p(x))

@@ -27,6 +27,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from mdo.aeroelastic.aerodynamics import Flight
+from mdo.aeroelastic.envelope import MachPoint
 from mdo.aeroelastic.flutter import FlutterResult, analyse_flutter
 from mdo.files import json_number
 from mdo.optimization.convex import Projection, minimum_gauge_design, project, scp
@@ -62,6 +64,66 @@ CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 @dataclass(frozen=True)
+class Condition:
+    """One flight condition of a min-weight problem with several (an envelope).
+
+    Attributes
+    ----------
+    label : str
+        Name in reports, e.g. ``"Mach 2"``.
+    flight : Flight
+        The flight condition of its damping constraint and verification.
+    q_required : float
+        The design must be flutter-free up to it there [force/length^2].
+    """
+
+    label: str
+    flight: Flight
+    q_required: float
+
+
+@dataclass(frozen=True)
+class ConditionResult:
+    """The verification of a design at one ``Condition``.
+
+    Attributes
+    ----------
+    label : str
+        The condition's label.
+    q_required : float
+        Its required q [force/length^2].
+    q_searched : float
+        Top of the verification search [force/length^2].
+    flutter : FlutterResult or None
+        The flutter search there (None when it failed).
+    ok : bool
+        True when the first onset does not lie below ``q_required``.
+    reason : str
+        Why not, else ''.
+    """
+
+    label: str
+    q_required: float
+    q_searched: float
+    flutter: FlutterResult | None
+    ok: bool
+    reason: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        fr = self.flutter
+        return {
+            "label": self.label,
+            "q_required": self.q_required,
+            "q_flutter": None if fr is None else fr.q_flutter,
+            "q_searched": self.q_searched,
+            "mechanism": None if fr is None else fr.mechanism,
+            "ok": self.ok,
+            "reason": self.reason,
+        }
+
+
+@dataclass(frozen=True)
 class OptimizationSpec:
     """The optimization problem of a problem file.
 
@@ -92,6 +154,10 @@ class OptimizationSpec:
     q_cap : float or None
         Highest flutter q a max-flutter optimum is pushed to [force/length^2]:
         at the cap the design only needs to be flutter-free up to it.
+    conditions : tuple of Condition
+        Min-weight with several flight conditions (an envelope): flutter-free up
+        to each one's q_required at its flight condition, instead of
+        ``q_required`` at the model's.
     """
 
     objective: str
@@ -106,6 +172,7 @@ class OptimizationSpec:
     min_separation_hz: float | None = None
     exchanged: tuple[float, ...] = ()
     q_cap: float | None = None
+    conditions: tuple[Condition, ...] = ()
 
     @property
     def level_fractions(self) -> tuple[float, ...]:
@@ -156,6 +223,8 @@ class OptimizationResult:
     refinements: int = 0
     exchanges: int = 0
     exchanged: tuple[float, ...] = ()
+    per_condition: tuple[ConditionResult, ...] = ()
+    envelope: tuple[MachPoint, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -270,7 +339,10 @@ def _start(
             "the baseline design does not flutter below q_max: raise "
             "flight.q_max or flight.lambda_a_max"
         )
-    q_ref = baseline.q_flutter if spec.objective == "max-flutter" else float(spec.q_required)
+    if spec.objective == "max-flutter":
+        q_ref = baseline.q_flutter
+    else:  # the largest required q of the conditions (result.beta of a min-weight run)
+        q_ref = max(q for _, _, q in requirements(model, spec))
     weight0 = float(w_vec @ space.p(space.x0))
     return _Start(baseline, w_vec, weight0, projection, q_ref, t0)
 
@@ -329,12 +401,22 @@ def missed_levels(res: OptimizationResult) -> tuple[float, ...]:
     crosses zero and returns between two levels is sampled on both sides and at
     its middle) gives its fraction s = q / beta and a cluster s (1 +- EXCHANGE_CLUSTER).
     Empty when the candidate verified, failed for another reason, or has no
-    crossing below beta.
+    crossing below beta. With several conditions (``spec.conditions``) beta is
+    each failed condition's q_required, and the levels join every condition's
+    constraint.
     """
-    fr = res.optimum
-    if res.status == "converged" or fr is None or not res.reason.startswith("verification:"):
+    if res.status == "converged" or not res.reason.startswith("verification:"):
         return ()
-    below = sorted(c.q / res.beta for c in fr.crossings if 0.0 < c.q < res.beta * (1 - VERIFY_RTOL))
+    searches = [
+        (c.q_required, c.flutter) for c in res.per_condition if c.reason.startswith("verification:")
+    ] or [(res.beta, res.optimum)]
+    below = sorted(
+        c.q / beta
+        for beta, fr in searches
+        if fr is not None
+        for c in fr.crossings
+        if 0.0 < c.q < beta * (1 - VERIFY_RTOL)
+    )
     if not below:
         return ()
     middles = [0.5 * (a + b) for a, b in zip(below, below[1:], strict=False)]
@@ -355,13 +437,14 @@ def _minimum_gauge(
         return None
     x = minimum_gauge_design(space, start.w_vec, start.projection.x)
     p = space.p(x)
-    status, _, optimum = verify(model, spec, p, start.q_ref, True, "")
+    status, _, optimum, checks = _verified(model, spec, p, start.q_ref, True, "")
     if status != "converged" or optimum is None:
         return None
+    onset = "none found" if optimum.q_flutter is None else f"q = {optimum.q_flutter:.6g}"
+    met = "every condition's q_required is" if checks else f"q_required = {spec.q_required:.6g} is"
     reason = (
-        f"q_required = {spec.q_required:.6g} is already met at the minimum gauges (first"
-        f" onset at q = {optimum.q_flutter:.6g}): the minimum-gauge design is the optimum,"
-        " no NLP was solved"
+        f"{met} already met at the minimum gauges (first onset: {onset}): the"
+        " minimum-gauge design is the optimum, no NLP was solved"
     )
     return start.result(
         spec,
@@ -371,6 +454,7 @@ def _minimum_gauge(
         x=x,
         weight=float(start.w_vec @ p),
         optimum=optimum,
+        per_condition=checks,
     )
 
 
@@ -387,25 +471,41 @@ class _NLP:
 
     problem: dict[str, Any]
     bounds: dict[str, np.ndarray]
-    damping: DesignDampingCallback
+    damping: list[DesignDampingCallback]
     frequencies: DesignFrequencyCallback | None
+
+    @property
+    def evaluations(self) -> int:
+        """Eigen-analyses of the damping constraints."""
+        return sum(cb.evaluations for cb in self.damping)
+
+    @property
+    def failures(self) -> list[str]:
+        """Why the analysis failed at trial points, in order of the constraints."""
+        return [f for cb in self.damping for f in cb.failures]
 
 
 def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start) -> _NLP:
     """Variables z = x / scale (and beta / q_ref for max-flutter), objective, constraints.
 
-    Constraints: the damping values below ``spec.bound()``, the weight within the
-    budget (max-flutter), and the optional frequency constraints, all scaled to O(1).
+    Constraints: the damping values below ``spec.bound()`` (at each condition of a
+    min-weight problem with several), the weight within the budget (max-flutter),
+    and the optional frequency constraints, all scaled to O(1).
     """
     z = ca.MX.sym("z", space.size)
     p = ca.mtimes(ca.DM(space.P), z * ca.DM(space.scale)) + ca.DM(space.p_fixed)
     maximise = spec.objective == "max-flutter"
-    cb = DesignDampingCallback(
-        "damping",
-        DesignDamping(model, space, damping_spec(model, spec, start.baseline.omega_1)),
-        start.q_ref,
-        maximise,
-    )
+    at = [("", model, start.q_ref)] if maximise else requirements(model, spec)
+    omega = start.baseline.omega_1
+    cbs = [
+        DesignDampingCallback(
+            f"damping{k}",
+            DesignDamping(m, space, damping_spec(m, spec, omega)),
+            q_ref,
+            maximise,
+        )
+        for k, (_, m, q_ref) in enumerate(at)
+    ]
     weight = ca.dot(ca.DM(start.w_vec), p) / start.weight0
     x_init = start.projection.x if start.x_init is None else start.x_init
     x0, lo, hi = x_init / space.scale, space.lower / space.scale, space.upper / space.scale
@@ -417,8 +517,8 @@ def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, sta
         lo, hi = np.append(lo, min(BETA_LOW, cap)), np.append(hi, cap)
     else:
         w, objective = z, weight
-    damping = cb(w)
-    cons = [(damping, np.full(damping.shape[0], -np.inf), spec.bound())]
+    bound = spec.bound()
+    cons = [(cb(w), np.full(bound.size, -np.inf), bound) for cb in cbs]
     if maximise:
         cons.append((weight, [-np.inf], [spec.weight_budget / start.weight0]))
     fcb = None
@@ -437,7 +537,7 @@ def _nlp(model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, sta
         "lbg": np.concatenate(lbg),
         "ubg": np.concatenate(ubg),
     }
-    return _NLP({"x": w, "f": objective, "g": ca.vertcat(*constraints)}, bounds, cb, fcb)
+    return _NLP({"x": w, "f": objective, "g": ca.vertcat(*constraints)}, bounds, cbs, fcb)
 
 
 def ipopt_options(spec: OptimizationSpec) -> dict[str, Any]:
@@ -496,13 +596,13 @@ def _optimize_ipopt(
     if interrupted[0]:
         raise KeyboardInterrupt
     if error is not None:
-        detail = "; ".join(nlp.damping.failures[-1:]) or str(error).strip().splitlines()[-1]
+        detail = "; ".join(nlp.failures[-1:]) or str(error).strip().splitlines()[-1]
         return start.result(
             spec,
             status="failed",
             reason=f"Ipopt stopped: {detail}",
             solver_status="error",
-            evaluations=nlp.damping.evaluations,
+            evaluations=nlp.evaluations,
         )
     stats = solver.stats()
     w_opt = np.asarray(sol["x"]).ravel()
@@ -514,10 +614,11 @@ def _optimize_ipopt(
     p_opt = space.p(x_opt)
     solver_status = str(stats.get("return_status", "unknown"))
     why = f"Ipopt returned {solver_status}"
-    if nlp.damping.failures:
-        failures = nlp.damping.failures
+    if nlp.failures:
+        failures = nlp.failures
         why += f" (analysis failed at {len(failures)} trial points: {failures[-1]})"
-    status, reason, optimum = verify(model, spec, p_opt, beta_opt, solver_status in CONVERGED, why)
+    converged = solver_status in CONVERGED
+    status, reason, optimum, checks = _verified(model, spec, p_opt, beta_opt, converged, why)
     if status == "converged" and nlp.frequencies is not None:
         reason = _frequency_violation(model, spec, p_opt)
         status = "failed" if reason else status
@@ -534,7 +635,8 @@ def _optimize_ipopt(
         optimum=optimum,
         history={k: [float(v) for v in its.get(k, [])] for k in ("obj", "inf_pr", "inf_du")},
         active=_active(space, spec, x_opt, np.asarray(sol["g"]).ravel(), start.weight0),
-        evaluations=nlp.damping.evaluations,
+        evaluations=nlp.evaluations,
+        per_condition=checks,
     )
 
 
@@ -543,19 +645,47 @@ MAX_REFINEMENTS = 2
 
 
 def check_finer(
-    model: StructuralModel, space: DesignSpace, res: OptimizationResult
+    model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, res: OptimizationResult
 ) -> tuple[FinerCheck, StructuralModel | None]:
-    """Re-analyse a verified optimum on the next finer level (and return that model)."""
+    """Re-analyse a verified optimum on the next finer level (and return that model).
+
+    Min-weight: every condition (or the one q_required) is re-analysed; the change
+    is the largest relative change of min(q_F, CONDITION_SATURATION q_required)
+    over them (an onset far above its requirement does not decide the design), the
+    q reported the critical condition's.
+    """
     tol = model.aircraft.ritz.tolerance
     fine_ac = finer(model.aircraft)
-    if fine_ac is None or res.optimum is None or res.optimum.q_flutter is None:
+    if fine_ac is None or res.optimum is None:
         return FinerCheck(None, None, math.inf, tol), None
     fine_model = build_structural_model(fine_ac, model.flight)
+    p = space.p(res.x)
+    if spec.objective == "min-weight":
+        checks = res.per_condition or (
+            ConditionResult(
+                "", res.beta, verification_q_max(model, res.beta), res.optimum, True, ""
+            ),
+        )
+        change, q_crit, worst = 0.0, None, math.inf
+        for check, (_, at, q_req) in zip(checks, requirements(fine_model, spec), strict=True):
+            q_fine = analyse_flutter(at, p, check.q_searched).q_flutter
+            top = CONDITION_SATURATION * q_req
+            coarse = top if check.flutter.q_flutter is None else min(check.flutter.q_flutter, top)
+            fine = top if q_fine is None else min(q_fine, top)
+            change = max(change, abs(fine - coarse) / fine)
+            if fine / q_req < worst:
+                worst, q_crit = fine / q_req, q_fine
+        return FinerCheck(fine_ac.ritz.label, q_crit, change, tol), fine_model
     q_max = verification_q_max(model, res.beta)
-    q_fine = analyse_flutter(fine_model, space.p(res.x), q_max).q_flutter
-    q = res.optimum.q_flutter
-    change = math.inf if not q_fine else abs(q_fine - q) / q_fine
-    return FinerCheck(fine_ac.ritz.label, q_fine, change, tol), fine_model
+    q_fine = analyse_flutter(fine_model, p, q_max).q_flutter
+    # stable up to q_max (an optimum at q_cap): compared as q_max
+    coarse, fine = (q_max if q is None else q for q in (res.optimum.q_flutter, q_fine))
+    return FinerCheck(fine_ac.ritz.label, q_fine, abs(fine - coarse) / fine, tol), fine_model
+
+
+#: Min-weight: an onset above this times its q_required counts as met at any level (the
+#: discretisation error of such an onset does not decide the design).
+CONDITION_SATURATION = 2.0
 
 
 def optimize_converged(
@@ -576,7 +706,7 @@ def optimize_converged(
         res.level, res.refinements = model.aircraft.ritz.label, k
         if res.status != "converged":
             return model, res
-        check, fine_model = check_finer(model, space, res)
+        check, fine_model = check_finer(model, space, spec, res)
         res.finer = check
         if check.ok or fine_model is None:
             if fine_model is None:
@@ -654,6 +784,20 @@ def verification_q_max(model: StructuralModel, beta: float) -> float:
     return max(model.flight.q_max, 1.5 * beta)
 
 
+def _verified(
+    model: StructuralModel,
+    spec: OptimizationSpec,
+    p_opt: np.ndarray,
+    beta: float,
+    solver_ok: bool,
+    solver_reason: str,
+) -> tuple[str, str, FlutterResult | None, tuple[ConditionResult, ...]]:
+    """``verify_conditions`` for a problem with conditions, else ``verify`` (no checks)."""
+    if spec.conditions:
+        return verify_conditions(model, spec, p_opt, solver_ok, solver_reason)
+    return (*verify(model, spec, p_opt, beta, solver_ok, solver_reason), ())
+
+
 def verify(
     model: StructuralModel,
     spec: OptimizationSpec,
@@ -682,6 +826,8 @@ def verify(
     if capped and (q_f is None or q_f >= beta * (1.0 - VERIFY_RTOL)):
         return "converged", "", optimum  # flutter-free up to the cap: all that is asked
     if q_f is None:
+        if spec.objective == "min-weight":
+            return "converged", "", optimum  # flutter-free beyond the required q
         return "failed", "verification sweep found no flutter up to 1.5 beta", optimum
     if spec.objective == "max-flutter":
         if abs(q_f - beta) > VERIFY_RTOL * beta:
@@ -704,6 +850,58 @@ def verify(
     return "converged", "", optimum
 
 
+def requirements(
+    model: StructuralModel, spec: OptimizationSpec
+) -> list[tuple[str, StructuralModel, float]]:
+    """(label, model at its flight condition, q_required) of each requirement of a
+    min-weight problem: ``spec.conditions``, or q_required at the model's flight."""
+    if not spec.conditions:
+        return [("", model, float(spec.q_required))]
+    return [
+        (c.label, dataclasses.replace(model, flight=c.flight), c.q_required)
+        for c in spec.conditions
+    ]
+
+
+def _margin(check: ConditionResult) -> float:
+    """q_F / q_required of a verified condition (inf when stable, -inf when not searched)."""
+    if check.flutter is None:
+        return -math.inf
+    q = check.flutter.q_flutter
+    return math.inf if q is None else q / check.q_required
+
+
+def verify_conditions(
+    model: StructuralModel,
+    spec: OptimizationSpec,
+    p_opt: np.ndarray,
+    solver_ok: bool,
+    solver_reason: str,
+) -> tuple[str, str, FlutterResult | None, tuple[ConditionResult, ...]]:
+    """``verify`` at every condition of a min-weight problem with ``spec.conditions``.
+
+    Returns status, reason, the search at the critical condition (lowest
+    q_F / q_required) and every condition's check; converged only when the
+    solver succeeded and every condition is flutter-free up to its q_required.
+    """
+    checks = []
+    for label, at, q_req in requirements(model, spec):
+        status, reason, fr = verify(at, spec, p_opt, q_req, True, "")
+        if reason.startswith("verification: "):
+            reason = f"verification: {label}: {reason.removeprefix('verification: ')}"
+        elif reason:
+            reason = f"{label}: {reason}"
+        q_top = verification_q_max(at, q_req)
+        checks.append(ConditionResult(label, q_req, q_top, fr, status == "converged", reason))
+    critical = min(checks, key=_margin).flutter
+    failed = [c.reason for c in checks if not c.ok]
+    if not solver_ok:
+        return "failed", solver_reason, critical, tuple(checks)
+    if failed:
+        return "failed", "; ".join(failed), critical, tuple(checks)
+    return "converged", "", critical, tuple(checks)
+
+
 def _active(
     space: DesignSpace,
     spec: OptimizationSpec,
@@ -714,11 +912,13 @@ def _active(
 ) -> list[str]:
     """Names of the constraints and bounds active at the solution."""
     out = []
-    bound = spec.bound()
+    labels = [c.label + ", " for c in spec.conditions] or [""]
+    bound = np.tile(spec.bound(), len(labels))
     k = len(bound)
     for i in np.nonzero(g[:k] > bound - tol)[0]:
-        lvl, rank = divmod(int(i), spec.modes)
-        out.append(f"damping[s={spec.level_fractions[lvl]:.3g}, root {rank + 1}]")
+        at, j = divmod(int(i), len(spec.bound()))
+        lvl, rank = divmod(j, spec.modes)
+        out.append(f"damping[{labels[at]}s={spec.level_fractions[lvl]:.3g}, root {rank + 1}]")
     budget = spec.budget_limit
     if budget is not None and g[k] > budget / weight0 - tol:
         out.append("weight budget")

@@ -26,9 +26,9 @@ import scipy
 from mdo import __version__
 from mdo.aeroelastic.flutter import analyse_flutter
 from mdo.files import write_atomic
-from mdo.optimization.optimize import optimize_converged
+from mdo.optimization.optimize import requirements, verification_q_max
 from mdo.refinement import elastic_frequencies
-from mdo.run import prepare
+from mdo.run import prepare, solve
 from mdo.structure.model import StructuralModel
 from mdo.structure.modes import free_vibration
 
@@ -85,7 +85,7 @@ def _frequencies(model: StructuralModel, p: np.ndarray) -> list[float]:
 def run_problem(path: Path, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Optimize one problem file and return its regression record (no files written)."""
     job = prepare(path, {"design.ipopt.print_level": 0, **(overrides or {})})
-    model, res = optimize_converged(job.model, job.space, job.spec)
+    model, res = solve(job)
     flutter = res.optimum.to_dict() if res.optimum else {}
     finer = res.finer.to_dict() if res.finer else {}
     return {
@@ -102,6 +102,9 @@ def run_problem(path: Path, overrides: dict[str, Any] | None = None) -> dict[str
         "mechanism": flutter.get("mechanism"),
         "weight": res.weight,
         "frequencies_hz": _frequencies(model, job.space.p(res.x)),
+        # envelope_margin: the first onset at each Mach number and the matched-point margins
+        "conditions": {c.label: c.flutter.q_flutter for c in res.per_condition if c.flutter},
+        "envelope_margins": {f"Mach {pt.mach:g}": pt.margin for pt in res.envelope},
         "design": {n: float(v) for n, v in zip(job.space.names, res.x, strict=True)},
         "design_scale": {
             n: float(v) for n, v in zip(job.space.names, job.space.scale, strict=True)
@@ -114,9 +117,20 @@ def reanalyse(path: Path, ref: dict[str, Any]) -> dict[str, Any]:
     """Flutter q and frequencies of the reference's design on the reference's level."""
     job = prepare(path, {"ritz.terms": ref["terms"], "design.ipopt.print_level": 0})
     p = job.space.p(np.array([ref["design"][n] for n in job.space.names]))
-    q_top = 1.5 * ref["q_flutter"] if ref.get("q_flutter") else None
-    fr = analyse_flutter(job.model, p, q_top)
-    return {"q_flutter": fr.q_flutter, "frequencies_hz": _frequencies(job.model, p)}
+    freqs = _frequencies(job.model, p)
+    if not job.spec.conditions:
+        q_top = 1.5 * ref["q_flutter"] if ref.get("q_flutter") else None
+        return {
+            "q_flutter": analyse_flutter(job.model, p, q_top).q_flutter,
+            "frequencies_hz": freqs,
+        }
+    at = {}  # every Mach number of envelope_margin; q_flutter the critical one's
+    for label, model, q_req in requirements(job.model, job.spec):
+        q = analyse_flutter(model, p, verification_q_max(model, q_req)).q_flutter
+        at[label] = (q, math.inf if q is None else q / q_req)
+    critical = min(at.values(), key=lambda v: v[1])[0]
+    conditions = {k: q for k, (q, _) in at.items()}
+    return {"q_flutter": critical, "conditions": conditions, "frequencies_hz": freqs}
 
 
 def _relative(name: str, quantity: str, a: float | None, b: float | None, tol: float) -> Difference:
@@ -134,10 +148,22 @@ def _frequency_rows(
     return [_relative(name, f"{prefix}f{k} [Hz]", a, b, tol) for k, (a, b) in pairs]
 
 
+def _condition_rows(
+    name: str, prefix: str, ref: dict[str, Any], new: dict[str, Any], tol: float
+) -> list[Difference]:
+    """The first onset at each flight condition (``envelope_margin``): ``q_flutter Mach M``."""
+    got = new.get("conditions", {})
+    return [
+        _relative(name, f"{prefix}q_flutter {k}", v, got.get(k), tol)
+        for k, v in ref.get("conditions", {}).items()
+    ]
+
+
 def compare_analysis(name: str, ref: dict[str, Any], again: dict[str, Any]) -> list[Difference]:
     """The re-analysed committed design (``reanalyse``) against the reference's values."""
     tol = {**DEFAULT_TOLERANCES, **ref.get("tolerances", {})}["analysis"]
     out = [_relative(name, "design q_flutter", ref.get("q_flutter"), again["q_flutter"], tol)]
+    out += _condition_rows(name, "design ", ref, again, tol)
     return out + _frequency_rows(
         name, "design ", ref["frequencies_hz"], again["frequencies_hz"], tol
     )
@@ -155,6 +181,11 @@ def compare(name: str, ref: dict[str, Any], new: dict[str, Any]) -> list[Differe
         )
     for key in ("q_flutter", "lambda_a", "weight"):
         out.append(_relative(name, key, ref.get(key), new.get(key), tol[key]))
+    out += _condition_rows(name, "", ref, new, tol["q_flutter"])
+    out += [
+        _relative(name, f"margin {k}", v, new.get("envelope_margins", {}).get(k), tol["q_flutter"])
+        for k, v in ref.get("envelope_margins", {}).items()
+    ]
     if "frequencies_hz" in ref:  # references before 2026-12-17 have none
         out += _frequency_rows(
             name, "", ref["frequencies_hz"], new["frequencies_hz"], tol["frequencies"]

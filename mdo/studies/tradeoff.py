@@ -171,8 +171,14 @@ def parse_range(text: str, flag: str) -> list[float]:
 
 
 def check_values(job: Job, path: str | Path, flag: str, values: Sequence[float]) -> None:
-    """Reject budgets below the least weight the gauges allow, and non-positive values."""
+    """Reject budgets below the least weight the gauges allow, non-positive values, and
+    a file whose requirement is its envelope (``design.envelope_margin``)."""
     u = job.model.aircraft.units
+    if job.spec.conditions:
+        raise StudyError(
+            f"{path}: design.envelope_margin: a trade-off varies one required q or budget;"
+            " the envelope sets the required q at each Mach number (use mdo run)"
+        )
     if flag == "--budgets":
         w_vec = laminate_weight_vector(job.model, u.g)
         try:
