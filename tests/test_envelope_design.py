@@ -165,3 +165,21 @@ def test_the_report_lists_every_condition_and_margin(job, solved, tmp_path) -> N
     assert "    Mach 1.6: matched, EAS margin +15.00 % (required 15 %)" in text
     assert "LACKS MARGIN" not in text
     assert (tmp_path / "out" / "envelope.png").is_file()
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["tradeoff", str(FILE), "--q-required", "5:6:2"], "a trade-off varies one required q"),
+        (["allocate", str(FILE)], "differentiates the flutter q at one flight condition"),
+    ],
+)
+def test_commands_of_one_flight_condition_reject_an_envelope_requirement(
+    argv, words, tmp_path, capsys
+) -> None:
+    from mdo.cli import main
+
+    code = main([*argv, "--out", str(tmp_path / "out"), "--terms", "20"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith(f"error: {FILE}: design.envelope_margin: ") and words in err
