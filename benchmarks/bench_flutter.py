@@ -5,9 +5,10 @@ With BLAS pinned to one thread, prints
 * the default trial space (``basis = "tensor"``, ``terms = "auto"``) at the level the auto
   selection reports (``refined_flutter``; its label is printed): the model build, the
   aeroelastic matrices (``aeroelastic``: ``model.evaluate()`` and the modal reduction), the
-  search (``flutter_search``) and the whole ``analyse_flutter`` (matrices + search), with the
-  number of grid points and the flutter q against the FE reference of
-  ``tests/data/fe_references.json``;
+  search on them (``flutter_search``) and the whole ``analyse_flutter`` (matrices, search and
+  the unreduced matrices' check of the onset, ``truncation_confirmed`` / ``onset_on_full``;
+  so its q is the unreduced model's where that moved it), with the number of grid points and
+  the search's flutter q against the FE reference of ``tests/data/fe_references.json``;
 * the whole auto procedure (``refined_flutter``: every level it computes, builds included);
 * the old baseline, ``legendre`` n = 20, measured in the same run, and the ratios
   tensor / legendre n = 20.
@@ -108,7 +109,10 @@ def main() -> None:
     )
     summary = []
     with threadpool_limits(limits=1, user_api="blas"):
-        print("single analysis (total = analyse_flutter = matrices + search; q err against FE)")
+        print(
+            "single analysis (total = analyse_flutter = matrices + search + the unreduced"
+            " matrices' check of the onset; q err of the search against FE)"
+        )
         print(head)
         for name in PROBLEMS:
             path = ROOT / "problems" / f"{name}.toml"

@@ -193,12 +193,50 @@ def _check(A: np.ndarray, q: float) -> None:
         raise AnalysisError(f"state matrix not finite at q = {q:g}")
 
 
+def _complex_vectors(lam: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Complex eigenvectors from LAPACK ?geev's real columns (a conjugate pair is stored
+    as its real and imaginary parts, the root with Im > 0 first)."""
+    out = v.astype(complex)
+    first = lam.imag > 0.0
+    first[:-1] |= lam.imag[1:] < 0.0  # as scipy.linalg.eig (LAPACK ticket #709)
+    j = np.flatnonzero(first)
+    out.imag[:, j] = v[:, j + 1]
+    out[:, j + 1] = out[:, j].conj()
+    return out
+
+
+#: Workspace of LAPACK dgeev (left and right vectors) by matrix order.
+_GEEV_LWORK: dict[int, int] = {}
+
+
+def _eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eigenvalues, left and right eigenvectors of a real matrix.
+
+    The same LAPACK call (dgeev) with the same workspace as
+    ``scipy.linalg.eig(A, left=True, right=True)``, so the same numbers, without its
+    per-call workspace query and argument checks.
+    """
+    n = A.shape[0]
+    if n not in _GEEV_LWORK:
+        work, info = scipy.linalg.lapack.dgeev_lwork(n, compute_vl=1, compute_vr=1)
+        _GEEV_LWORK[n] = int(work) if info == 0 else 4 * max(n, 1)
+    wr, wi, vl, vr, info = scipy.linalg.lapack.dgeev(
+        A, compute_vl=1, compute_vr=1, lwork=_GEEV_LWORK[n]
+    )
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dgeev did not converge (info = {info})")
+    lam = wr + 1j * wi
+    if not np.any(wi):
+        return lam, vl, vr
+    return lam, _complex_vectors(lam, vl), _complex_vectors(lam, vr)
+
+
 def solve_roots(ae: Aeroelastic, q: float) -> Roots:
     """All roots at dynamic pressure q with left/right vectors and d(lambda)/dq."""
     A, dA = ae.state_matrix(q)
     _check(A, q)
     try:
-        lam, vl, vr = scipy.linalg.eig(A, left=True, right=True, check_finite=False)
+        lam, vl, vr = _eig(A)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise AnalysisError(f"eigen-solver failed at q = {q:g}: {exc}") from exc
     norm = np.einsum("ij,ij->j", vl.conj(), vr)
@@ -207,12 +245,61 @@ def solve_roots(ae: Aeroelastic, q: float) -> Roots:
 
 
 #: State-matrix order from which ``eigenvalue_near`` first tries shifted inverse
-#: iteration: measured 3x faster than all eigenvalues at order 800 (square off-axis
-#: plate, one BLAS thread), under 2x at 162, where the QR algorithm is kept.
-INVERSE_ITERATION_FROM = 400
+#: iteration: measured (one BLAS thread, guesses 0.1 % off) 4.4x faster than all
+#: eigenvalues at order 128 and 6x at 162 and 200 (square off-axis plate, AN1
+#: unreduced), 3x at 800; at the order 62-72 of a 32-mode reduction 2x with a close
+#: guess but slower with a poor one, so the QR algorithm is kept there.
+INVERSE_ITERATION_FROM = 100
 
 #: Inverse iterations before ``eigenvalue_near`` falls back to all eigenvalues.
 INVERSE_ITERATIONS = 30
+
+
+def _shifted_lu(B: np.ndarray, guess: complex) -> tuple[np.ndarray, np.ndarray] | None:
+    """LU factors of B - guess I, or None when it is singular to working precision."""
+    try:
+        lu = scipy.linalg.lu_factor(B - guess * np.eye(B.shape[0]), check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    if not np.all(np.isfinite(lu[0])) or np.min(np.abs(np.diag(lu[0]))) == 0.0:
+        return None
+    return lu
+
+
+def _seeded_start(n: int) -> np.ndarray:
+    """The fixed start vector of inverse iteration (unit norm, seeded)."""
+    x = np.random.default_rng(0).standard_normal(n).astype(complex)
+    return x / np.linalg.norm(x)
+
+
+def _inverse_steps(
+    lu: tuple[np.ndarray, np.ndarray], x: np.ndarray, tol: float, trans: int = 0
+) -> tuple[complex, np.ndarray] | None:
+    """Inverse iteration z <- (B - sigma I)^-1 z from x with the factors ``lu`` of B - sigma I.
+
+    Returns (mu, z), z of unit norm and mu = z^H (B - sigma I) z = lambda - sigma, once the
+    residual ||(B - sigma I) z - mu z|| is below ``tol`` (after at least two steps), or
+    None after INVERSE_ITERATIONS steps. ``trans = 2`` iterates with (B - sigma I)^H: z is
+    then the left eigenvector and mu the conjugate of lambda - sigma.
+    """
+    for step in range(INVERSE_ITERATIONS):
+        y = scipy.linalg.lu_solve(lu, x, trans=trans, check_finite=False)
+        size = np.linalg.norm(y)
+        if not np.isfinite(size) or size == 0.0:
+            return None
+        z = y / size
+        mu = np.vdot(z, x) / size
+        residual = np.linalg.norm(x / size - mu * z)
+        x = z
+        if step >= 1 and residual <= tol:
+            return complex(mu), z
+    return None
+
+
+def _residual_tolerance(B: np.ndarray) -> float:
+    """8 eps ||B||_1: the backward error at which inverse iteration stops (as the QR
+    algorithm's)."""
+    return 8.0 * np.finfo(float).eps * float(np.linalg.norm(B, 1))
 
 
 def inverse_iteration(A: np.ndarray, guess: complex) -> complex | None:
@@ -228,29 +315,51 @@ def inverse_iteration(A: np.ndarray, guess: complex) -> complex | None:
     shifted matrix is singular to working precision.
     """
     B, _ = scipy.linalg.matrix_balance(A, permute=False)
-    n = B.shape[0]
-    shifted = B - guess * np.eye(n)
-    try:
-        lu = scipy.linalg.lu_factor(shifted, check_finite=False)
-    except (np.linalg.LinAlgError, ValueError):
+    lu = _shifted_lu(B, guess)
+    if lu is None:
         return None
-    if not np.all(np.isfinite(lu[0])) or np.min(np.abs(np.diag(lu[0]))) == 0.0:
-        return None
-    x = np.random.default_rng(0).standard_normal(n).astype(complex)
-    x /= np.linalg.norm(x)
-    tol = 8.0 * np.finfo(float).eps * np.linalg.norm(B, 1)
-    for step in range(INVERSE_ITERATIONS):
-        y = scipy.linalg.lu_solve(lu, x, check_finite=False)
-        size = np.linalg.norm(y)
-        if not np.isfinite(size) or size == 0.0:
-            return None
-        z = y / size
-        mu = np.vdot(z, x) / size  # z^H (B - sigma I) z: lambda - sigma
-        residual = np.linalg.norm(x / size - mu * z)  # ||(B - sigma I) z - mu z||
-        x = z
-        if step >= 1 and residual <= tol:
-            return complex(guess + mu)
-    return None
+    got = _inverse_steps(lu, _seeded_start(B.shape[0]), _residual_tolerance(B))
+    return None if got is None else complex(guess + got[0])
+
+
+def root_near(
+    ae: Aeroelastic,
+    q: float,
+    guess: complex,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[complex, complex, tuple[np.ndarray, np.ndarray] | None]:
+    """The root at q nearest ``guess`` and its exact derivative d lambda / dq [1/s per unit q].
+
+    Shifted inverse iteration (``_inverse_steps``) on the balanced state matrix
+    B = D^-1 A D gives the right and left eigenvectors v, u of the root nearest
+    ``guess``, and d lambda / dq = u^H D^-1 A_1 D v / (u^H v). The iteration starts
+    from ``start`` (the vectors a previous call returned, at a nearby q: one or two
+    steps then suffice) or the fixed seeded vector. When it does not converge, all
+    roots (``solve_roots``) give the nearest one.
+
+    Returns
+    -------
+    lam, dlam_dq : complex
+        The root and its derivative.
+    vectors : tuple of np.ndarray or None
+        (v, u) to start the next call from; None after the fallback.
+    """
+    A, dA = ae.state_matrix(q)
+    _check(A, q)
+    B, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    lu = _shifted_lu(B, guess)
+    if lu is not None:
+        tol = _residual_tolerance(B)
+        x0, y0 = start if start is not None else (_seeded_start(B.shape[0]),) * 2
+        right = _inverse_steps(lu, x0, tol)
+        left = None if right is None else _inverse_steps(lu, y0, tol, trans=2)
+        if right is not None and left is not None:
+            (mu, v), (_, u) = right, left
+            dlam = ((u.conj() / scale) @ dA @ (scale * v)) / np.vdot(u, v)
+            return complex(guess + mu), complex(dlam), (v, u)
+    roots = solve_roots(ae, q)
+    j = int(np.argmin(np.abs(roots.lam - guess)))
+    return complex(roots.lam[j]), complex(roots.dlam_dq[j]), None
 
 
 def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
@@ -452,6 +561,10 @@ def _branch_root(
     return eigenvalue_near(ae, q, la + t * (lb - la))
 
 
+#: Iterations of ``refine_crossing`` (Newton and bisection steps) before it gives up.
+REFINE_STEPS = 100
+
+
 def refine_crossing(
     ae: Aeroelastic,
     qa: float,
@@ -461,7 +574,14 @@ def refine_crossing(
     rtol: float = 1e-12,
     floor: float = 0.0,
 ) -> tuple[float, complex]:
-    """Brent's method on Re(lambda) of one branch bracketed in [qa, qb].
+    """The q in [qa, qb] where Re(lambda) of one branch changes sign, and its root there.
+
+    Safeguarded Newton's method (rtsafe) on Re(lambda(q)) with the exact derivative
+    (``root_near``: the root nearest the first-order prediction from the previous
+    iterate, by inverse iteration), from the secant point of the bracket: a step
+    that leaves the bracket, or is not below half the step before the last, is a
+    bisection instead. It stops when the next step is below ``rtol`` q + 1e-14
+    max(|qb|, 1) [force/length^2]; the q returned is the last one evaluated.
 
     Where one end's real part is a neutral round-off value of the same sign as
     the other's, the bracket is on Re(lambda) - s, with s the round-off
@@ -471,15 +591,34 @@ def refine_crossing(
     if (la.real < 0.0) == (lb.real < 0.0):
         lo, hi = sorted((la.real, lb.real))
         shift = min(max(floor, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
-    q_star = scipy.optimize.brentq(
-        lambda q: _branch_root(ae, q, qa, la, qb, lb).real - shift,
-        qa,
-        qb,
-        xtol=1e-14 * max(abs(qb), 1.0),
-        rtol=rtol,
-        maxiter=200,
+    fa, fb = la.real - shift, lb.real - shift
+    if fa == 0.0 or fb == 0.0:
+        return (float(qa), la) if fa == 0.0 else (float(qb), lb)
+    if (fa < 0.0) == (fb < 0.0):
+        raise AnalysisError(f"no sign change of the damping between q = {qa:g} and {qb:g}")
+    neg, pos = (qa, qb) if fa < 0.0 else (qb, qa)  # ends with Re(lambda) - s < 0 and > 0
+    xtol = 1e-14 * max(abs(qb), 1.0)
+    t = fa / (fa - fb)
+    q, guess = qa + t * (qb - qa), la + t * (lb - la)
+    start: tuple[np.ndarray, np.ndarray] | None = None
+    step_old = step = abs(qb - qa)
+    for _ in range(REFINE_STEPS):
+        lam, dlam, start = root_near(ae, q, guess, start)
+        f = lam.real - shift
+        if f == 0.0:
+            return float(q), lam
+        neg, pos = (q, pos) if f < 0.0 else (neg, q)
+        newton = q - f / dlam.real if dlam.real != 0.0 else math.inf
+        inside = min(neg, pos) < newton < max(neg, pos)
+        q_next = newton if inside and abs(newton - q) < 0.5 * step_old else 0.5 * (neg + pos)
+        step_old, step = step, abs(q_next - q)
+        if step <= rtol * abs(q) + xtol:
+            return float(q), lam
+        guess = lam + dlam * (q_next - q)
+        q = q_next
+    raise AnalysisError(
+        f"damping crossing between q = {qa:g} and {qb:g} not resolved in {REFINE_STEPS} steps"
     )
-    return q_star, _branch_root(ae, q_star, qa, la, qb, lb)
 
 
 def _hermite_peak(ra: float, rb: float, da: float, db: float) -> float:
@@ -518,11 +657,11 @@ def crossings(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[Crossing]:
     """
     floor = ROUNDOFF * np.max(np.abs(sw.lam), axis=1)  # per sample: no sign below it
     slope_floor = ROUNDOFF * np.max(np.abs(sw.dlam_dq[0]))
+    candidates = _candidate_intervals(sw, floor, slope_floor, omega_ref)
     out = [
         c
-        for b in range(sw.lam.shape[1])
-        for k in range(1, len(sw.q))
-        for c in _interval_crossings(ae, sw, b, k, floor, slope_floor, omega_ref)
+        for b, k in zip(*np.nonzero(candidates.T), strict=True)
+        for c in _interval_crossings(ae, sw, int(b), int(k) + 1, floor, slope_floor, omega_ref)
     ]
     first = min((c.q for c in out if c.kind == "onset"), default=math.inf)
     out += _hidden_coalescences(ae, sw, omega_ref, first)
@@ -532,6 +671,31 @@ def crossings(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[Crossing]:
         if not any(c.kind == u.kind and abs(c.q - u.q) <= 1e-9 * max(c.q, 1e-300) for u in unique):
             unique.append(c)
     return unique
+
+
+def _candidate_intervals(
+    sw: Sweep, floor: np.ndarray, slope_floor: float, omega_ref: float
+) -> np.ndarray:
+    """Mask (interval k - 1 .. k, branch) of the intervals where ``_interval_crossings``
+    can find a crossing; it finds none in the others, which are not visited.
+
+    Candidates: a rigid root at zero at q = 0 that is unstable at the next sample; a
+    damping that changes sign (the q = 0 end counted stable unless its derivative
+    says unstable, which is a candidate too); a stable interval whose derivative says
+    Re(lambda) has a maximum inside (da > 0 > db, for the hump search).
+    """
+    la, lb = sw.lam[:-1], sw.lam[1:]
+    da, db = sw.dlam_dq[:-1].real, sw.dlam_dq[1:].real
+    at_zero = (sw.q[:-1] == 0.0)[:, None]
+    unstable_a = (la.real > floor[:-1, None]) & ~at_zero
+    unstable_b = lb.real > floor[1:, None]
+    elastic = (
+        (at_zero & (da > slope_floor))
+        | (unstable_a != unstable_b)
+        | (~unstable_a & (da > 0.0) & (db < 0.0))
+    )
+    rigid = np.abs(la) < ZERO_ROOT * omega_ref
+    return np.where(rigid, at_zero & unstable_b, elastic)
 
 
 def _interval_crossings(
@@ -675,7 +839,7 @@ def _rigid_onset(ae: Aeroelastic, qb: float, lb: complex, floor: float) -> tuple
 
     The rigid roots leave zero like sqrt(q), so their sign just above q = 0 has
     no derivative to go by. Halving q towards 0 either finds a stable point
-    (then Brent refines the crossing between it and the unstable one) or stays
+    (then ``refine_crossing`` refines the crossing between it and the unstable one) or stays
     unstable down to 1e-9 qb: the aircraft is statically unstable (negative
     static margin), reported as an onset at q = 0.
     """
@@ -767,7 +931,9 @@ class Coalescence:
     frequency_gap: float | None = None
 
 
-def branch_roots(ae: Aeroelastic, sw: Sweep, q: float, omega_ref: float) -> np.ndarray:
+def branch_roots(
+    ae: Aeroelastic, sw: Sweep, q: float, omega_ref: float, at_q: Roots | None = None
+) -> np.ndarray:
     """Roots of every tracked branch at q, in the sweep's column order.
 
     The roots are solved at the grid point next to q (the positive one of the
@@ -784,6 +950,8 @@ def branch_roots(ae: Aeroelastic, sw: Sweep, q: float, omega_ref: float) -> np.n
         Dynamic pressure inside the swept range.
     omega_ref : float
         Frequency scale of the tracking cost (first elastic frequency).
+    at_q : Roots or None
+        ``solve_roots(ae, q)`` when the caller has it (not solved again).
     """
     hit = np.nonzero(sw.q == q)[0]
     if hit.size:
@@ -796,11 +964,17 @@ def branch_roots(ae: Aeroelastic, sw: Sweep, q: float, omega_ref: float) -> np.n
         np.abs(sw.lam[k][:, None] - start.lam[None, :])
     )
     hist = [start.take(cols[np.argsort(rows)])]
-    _advance(ae, hist, q, omega_ref)
+    _advance(ae, hist, q, omega_ref, at_q)
     return hist[-1].lam
 
 
-def coalescence(ae: Aeroelastic, sw: Sweep, onset: Crossing, omega_ref: float) -> Coalescence:
+def coalescence(
+    ae: Aeroelastic,
+    sw: Sweep,
+    onset: Crossing,
+    omega_ref: float,
+    at_onset: Roots | None = None,
+) -> Coalescence:
     """Critical branch and coalescence partner of an onset (docs/flutter.md).
 
     The partner is the branch other than the critical one, among those with
@@ -818,11 +992,13 @@ def coalescence(ae: Aeroelastic, sw: Sweep, onset: Crossing, omega_ref: float) -
         The onset crossing.
     omega_ref : float
         First elastic natural frequency [rad/s].
+    at_onset : Roots or None
+        ``solve_roots(ae, onset.q)`` when the caller has it (not solved again).
     """
     static = abs(onset.lam.imag) < STATIC_CROSSING * omega_ref
     if static or onset.q <= 0.0:
         return Coalescence(onset.label, "", onset.branch, None, onset.lam)
-    lam = branch_roots(ae, sw, onset.q, omega_ref)
+    lam = branch_roots(ae, sw, onset.q, omega_ref, at_onset)
     c = int(np.argmin(np.abs(lam - onset.lam)))
     tiny = STATIC_CROSSING * omega_ref
     cand = [b for b in range(len(lam)) if b != c and lam[b].imag > -tiny]
@@ -1079,7 +1255,7 @@ def flutter_search(
     j = int(np.argmin(np.abs(roots.lam - onset.lam)))
     a = ae.displacement(roots.right[:, j], roots.lam[j], q_mode)
     omega_f = abs(onset.lam.imag)
-    co = coalescence(ae, sw, onset, omega_1)
+    co = coalescence(ae, sw, onset, omega_1, roots if q_mode == onset.q else None)
     return FlutterResult(
         q_flutter=onset.q,
         lambda_a=onset.q * lambda_a_per_q,
@@ -1134,9 +1310,18 @@ def aeroelastic(
     With more than ``modes`` w functions the matrices are reduced to that many
     wing modes (``modal_reduction``); ``modes = None`` keeps them all.
     """
+    return _aeroelastic_of(model, _flutter_matrices(model, p), modes)
+
+
+def _flutter_matrices(model: StructuralModel, p: np.ndarray | None) -> dict[str, Any]:
+    """``model.evaluate(p)``; raises AnalysisError when the model has no flight condition."""
     if model.flight is None:
         raise AnalysisError("the problem has no [flight] section: no aerodynamic matrices")
-    mats = model.evaluate(p)
+    return model.evaluate(p)
+
+
+def _aeroelastic_of(model: StructuralModel, mats: dict[str, Any], modes: int | None) -> Aeroelastic:
+    """``aeroelastic`` from the evaluated matrices ``mats`` of the model."""
     M, Kc, KA, H = (mats[k] for k in ("M", "Kc", "KA", "H"))
     if modes is not None and model.space.n_w > modes:
         T, (M, Kc, KA, H) = modal_reduction(M, Kc, KA, H, model.free, modes)
@@ -1153,7 +1338,11 @@ def truncation_confirmed(full: Aeroelastic, res: FlutterResult) -> bool:
 
     The full model must be stable (every root) just below the reduced onset and
     the critical root unstable just above it. Stable results (no onset up to
-    q_max) are confirmed by the full model being stable at q_max.
+    q_max) are confirmed by the full model being stable at q_max. The critical
+    root (``eigenvalue_near``) is checked first, above and below; all eigenvalues
+    are computed only when it passes (below, it counts as unstable when its real
+    part exceeds ROUNDOFF ||B||_1 >= ROUNDOFF max|lambda|, B the balanced state
+    matrix, so the answer is that of the all-roots test).
     """
     q = res.q_flutter
     if q is not None and q <= 0.0:
@@ -1161,13 +1350,16 @@ def truncation_confirmed(full: Aeroelastic, res: FlutterResult) -> bool:
     q_lo = float(res.sweep.q[-1]) if q is None else q * (1.0 - TRUNCATION_RTOL)
     A, _ = full.state_matrix(q_lo)
     _check(A, q_lo)
+    if q is not None:
+        onset = next(c for c in res.crossings if c.kind == "onset")
+        if not eigenvalue_near(full, q * (1.0 + TRUNCATION_RTOL), onset.lam).real > 0.0:
+            return False
+        B, _ = scipy.linalg.matrix_balance(A, permute=False)
+        bound = ROUNDOFF * np.linalg.norm(B, 1)
+        if eigenvalue_near(full, q_lo, onset.lam).real > bound:
+            return False
     lam = scipy.linalg.eigvals(A, check_finite=False)
-    if np.max(lam.real) > ROUNDOFF * np.max(np.abs(lam)):
-        return False
-    if q is None:
-        return True
-    onset = next(c for c in res.crossings if c.kind == "onset")
-    return eigenvalue_near(full, q * (1.0 + TRUNCATION_RTOL), onset.lam).real > 0.0
+    return not np.max(lam.real) > ROUNDOFF * np.max(np.abs(lam))
 
 
 #: Farthest relative move of the onset from the reduced to the unreduced matrices that
@@ -1181,7 +1373,7 @@ def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None
     The critical root is continued on ``full`` from the reduced onset (nearest
     eigenvalue; steps doubling from TRUNCATION_RTOL of q, towards lower q when
     it is already unstable there) until its damping changes sign within
-    TRUNCATION_FOLLOW of the reduced q; Brent's method refines that crossing and
+    TRUNCATION_FOLLOW of the reduced q; ``refine_crossing`` refines that crossing and
     ``truncation_confirmed`` must hold at it. q, lambda_a and the flutter
     frequency are then the unreduced model's; the sweep, the mode shape and the
     mechanism stay those of the reduced search.
@@ -1237,12 +1429,13 @@ def analyse_flutter(
     many modes: on the AN1 tailoring optimum (lambda_a 290) 32 modes put the
     onset 12 % low and 64 modes 1.5 % high.
     """
+    mats = _flutter_matrices(model, p)  # once: the reduced and the full matrices share it
     flight = model.flight
     q_top = flight.q_max if q_max is None else q_max
     full: Aeroelastic | None = None
     modes: int | None = FLUTTER_MODES
     while True:
-        ae = aeroelastic(model, p, modes)
+        ae = _aeroelastic_of(model, mats, modes)
         q_search, notes = searchable_range(ae, q_top)
         res = flutter_search(
             ae,
@@ -1253,7 +1446,7 @@ def analyse_flutter(
         )
         if ae.basis is None:
             return res
-        full = full or aeroelastic(model, p, None)
+        full = full or _aeroelastic_of(model, mats, None)
         if truncation_confirmed(full, res):
             return res
         moved = onset_on_full(full, res)
