@@ -357,20 +357,34 @@ def plot_tradeoff(
     """Pareto plot: laminate weight against verified flutter q.
 
     Converged points are filled, coloured and shaped by mechanism (a dotted
-    line marks a mechanism switch); failed points are grey crosses at their
-    final design; the baseline design is a black star; the designs of
+    line marks a mechanism switch); a converged point with no flutter found
+    (flutter-free up to ``design.q_cap``) is an upward triangle at its bound
+    beta, a lower bound of its flutter q; failed points are grey crosses at
+    their final design; the baseline design is a black star; the designs of
     ``selected_designs`` are lettered as in the thickness maps.
     """
     u = model.aircraft.units
     per_q = lambda_a_per_q(model.aircraft)
     fig = Figure(figsize=(7.5, 5.0), layout="constrained")
     ax = fig.subplots()
-    conv = sorted(
-        (p for p in points if p["status"] == "converged" and p.get("q_flutter") is not None),
+    every = sorted(
+        (p for p in points if p["status"] == "converged" and _verified_q(p) is not None),
         key=lambda p: p["weight"],
     )
+    capped = [p for p in every if p.get("q_flutter") is None]
+    conv = [p for p in every if p.get("q_flutter") is not None]
     if conv:
         ax.plot([p["weight"] for p in conv], [p["q_flutter"] for p in conv], "-", c="0.6", lw=1)
+    if capped:
+        ax.plot(
+            [p["weight"] for p in capped],
+            [p["beta"] for p in capped],
+            "^",
+            c="tab:green",
+            ms=8,
+            label=f"converged at q_cap ({len(capped)}): flutter-free up to it (a lower bound)",
+        )
+        ax.axhline(capped[0]["beta"], ls="--", c="tab:green", lw=0.8)
     for mech in dict.fromkeys(p["mechanism"] for p in conv):
         sel = [p for p in conv if p["mechanism"] == mech]
         ax.plot(
@@ -437,7 +451,7 @@ def plot_tradeoff(
     for letter, p in zip("ABCDEFGH", designs, strict=False):
         ax.annotate(
             letter,
-            (p["weight"], p["q_flutter"]),
+            (p["weight"], _verified_q(p)),
             textcoords="offset points",
             xytext=(-10, 6),
             fontsize=10,
@@ -455,9 +469,16 @@ def plot_tradeoff(
         fontsize=10,
     )
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="lower right")
     _save(fig, path)
     return path
+
+
+def _verified_q(point: dict[str, Any]) -> float | None:
+    """A converged trade-off point's flutter q, or its bound beta when it is flutter-free
+    up to it (at ``design.q_cap``); None for a point with neither."""
+    q = point.get("q_flutter")
+    return point.get("beta") if q is None else q
 
 
 def plot_designs(
@@ -483,9 +504,15 @@ def plot_designs(
     x, y = pf.to_physical(xi, eta)
     ox, oy = pf.outline()
     base = base or {}
-    cols = [("baseline", space.x0, base.get("weight"), base.get("q_flutter"))]
+    q_base = base.get("q_flutter")
+    cols = [("baseline", space.x0, base.get("weight"), None if q_base is None else f"{q_base:.4g}")]
     cols += [
-        (letter, np.asarray(p["x"]), p["weight"], p["q_flutter"])
+        (
+            letter,
+            np.asarray(p["x"]),
+            p["weight"],
+            f"{p['q_flutter']:.4g}" if p["q_flutter"] is not None else f">= {p['beta']:.4g} (cap)",
+        )
         for letter, p in zip("ABCDEFGH", designs, strict=False)
     ]
     angles = [k for k, un in enumerate(space.units) if un == "rad"]
@@ -513,7 +540,7 @@ def plot_designs(
             ax.invert_yaxis()
             ax.set_xticks([])
             ax.set_yticks([])
-            title = f"{label}: W {w:.5g}\nq {q:.4g}" if w is not None and q is not None else label
+            title = f"{label}: W {w:.5g}\nq {q}" if w is not None and q is not None else label
             for k in angles:
                 title += f"\n{space.names[k]} {math.degrees(xv[k]):+.1f} deg"
             ax.set_title(title, fontsize=8)

@@ -154,8 +154,26 @@ def test_more_budget_never_gives_less_flutter_q(serial: tr.TradeoffResult) -> No
     assert q == sorted(q) and q[0] < q[-1]
     assert tr.monotonicity_violations(serial.points) == []
     bad = [dict(p) for p in serial.points]
-    bad[2]["q_flutter"] = 0.9 * bad[1]["q_flutter"]  # a local optimum would look like this
+    bad[2]["q_flutter"] = bad[2]["beta"] = 0.9 * bad[1]["beta"]  # as a local optimum would
     assert tr.monotonicity_violations(bad) == [2]
+
+
+def test_points_flutter_free_up_to_q_cap_are_lower_bounds(
+    serial: tr.TradeoffResult, tmp_path: Path
+) -> None:
+    """A converged point with no flutter found (at q_cap) counts with its bound beta: it
+    does not dominate or get dominated by the q above the cap of a neighbour, the report
+    shows '>= beta' and the Pareto plot draws it (a triangle on the cap line)."""
+    pts = [dict(p) for p in serial.points]
+    cap = pts[1]["beta"]
+    pts[1]["q_flutter"] = 1.2 * cap  # flutters above the cap: beta = cap verified
+    pts[2] = {**pts[2], "q_flutter": None, "lambda_a": None, "mechanism": "none", "beta": cap}
+    assert tr.monotonicity_violations(pts) == []
+    study = tr.make_study(FILE, "max-flutter", [p["budget"] for p in pts], QUIET)
+    job = tr.study_job(study)
+    s = tr.write_tradeoff(job, tr.TradeoffResult(study, pts, 0, len(pts), 0.0, "serial"), tmp_path)
+    assert f">={cap:.6g}" in tr.tradeoff_report(s)
+    assert (tmp_path / "tradeoff.png").stat().st_size > 10_000
 
 
 def test_min_weight_tradeoff_is_monotone(tmp_path: Path) -> None:
@@ -242,3 +260,15 @@ def test_pareto_plot_shows_a_mechanism_switch_and_failed_points(
     maps = tr.plot_designs(job, pts, tmp_path / "tradeoff_designs.png")
     assert maps is not None and maps.stat().st_size > 10_000
     assert [p["index"] for p in tr.selected_designs(pts)] == [0, 1, 2]  # converged only
+
+
+def test_a_chain_continues_on_the_level_its_previous_point_was_confirmed_on() -> None:
+    """The point after a converged one starts from its optimum on the level its optimum
+    was confirmed on; after a failed one, from that point's own start and level."""
+    from mdo.studies.tradeoff import next_start, next_terms
+
+    done = {"status": "converged", "x": [0.1, 0.2], "terms": 130, "inputs": {"x_start": None}}
+    assert (next_start(done), next_terms(done)) == ([0.1, 0.2], 130)
+    failed = {"status": "failed", "x": None, "inputs": {"x_start": [0.3], "start_terms": 80}}
+    assert (next_start(failed), next_terms(failed)) == ([0.3], 80)
+    assert (next_start(None), next_terms(None)) == (None, None)

@@ -60,7 +60,7 @@ POINTS_DIR = "tradeoff_points"
 
 #: Version of the point computation (start policy, record fields); part of every
 #: point's inputs, so a change recomputes old point files instead of reusing them.
-POINT_FORMAT = 1
+POINT_FORMAT = 2
 
 #: Record fields that depend on the machine, not on the inputs (left out of comparisons).
 TIMING_FIELDS = ("seconds",)
@@ -226,7 +226,9 @@ def make_study(
     )
 
 
-def point_inputs(study: Study, value: float, x_start: list[float] | None) -> dict[str, Any]:
+def point_inputs(
+    study: Study, value: float, x_start: list[float] | None, terms: int | None = None
+) -> dict[str, Any]:
     """Everything a point's result depends on (a point file is reused only if these match)."""
     return {
         "method": f"mdo {__version__}, point format {POINT_FORMAT}",
@@ -235,6 +237,7 @@ def point_inputs(study: Study, value: float, x_start: list[float] | None) -> dic
         "objective": study.objective,
         "value": float(value),
         "x_start": None if x_start is None else [float(v) for v in x_start],
+        "start_terms": terms,
     }
 
 
@@ -245,6 +248,21 @@ def next_start(prev: dict[str, Any] | None) -> list[float] | None:
     if prev["status"] == "converged" and prev.get("x") is not None:
         return list(prev["x"])
     return prev["inputs"]["x_start"]
+
+
+def next_terms(prev: dict[str, Any] | None) -> int | None:
+    """Ritz level (``ritz.terms``) the point after ``prev`` starts on: the level ``prev``'s
+    optimum was confirmed on when it converged, else ``prev``'s own start level.
+
+    A chain continues where the finer-level confirmation left it: a warm start on
+    the coarser level can lead Ipopt to a local optimum the finer level does not
+    have (AN1 at 950 lbf from the 900-lbf optimum: q 197 on 8x10, the cap on 10x13).
+    """
+    if prev is None:
+        return None
+    if prev["status"] == "converged" and prev.get("terms") is not None:
+        return int(prev["terms"])
+    return prev["inputs"].get("start_terms")
 
 
 def point_spec(spec: OptimizationSpec, objective: str, value: float) -> OptimizationSpec:
@@ -263,15 +281,17 @@ def _job(path: str, sha256: str, overrides: str) -> Job:
     return dataclasses.replace(job, spec=dataclasses.replace(job.spec, ipopt=ipopt))
 
 
-def study_job(study: Study) -> Job:
-    """The (per-process cached) prepared problem of a study, after checking the file's hash."""
+def study_job(study: Study, terms: int | None = None) -> Job:
+    """The (per-process cached) prepared problem of a study, after checking the file's hash;
+    on the Ritz level ``terms`` when given (the level a chain's previous point ended on)."""
     if file_sha256(study.path) != study.sha256:
         raise ProblemError(
             study.path,
             "(file)",
             "changed since the trade-off started (or differs on this worker)",
         )
-    return _job(study.path, study.sha256, json.dumps(dict(study.overrides), sort_keys=True))
+    overrides = dict(study.overrides) | ({} if terms is None else {"ritz.terms": terms})
+    return _job(study.path, study.sha256, json.dumps(overrides, sort_keys=True))
 
 
 def solve_point(
@@ -315,8 +335,8 @@ def solve_point(
         for k, i in enumerate(ids)
         if i == index
     )
-    x_start = next_start(prev)
-    inputs = point_inputs(study, value, x_start)
+    x_start, terms = next_start(prev), next_terms(prev)
+    inputs = point_inputs(study, value, x_start, terms)
     if stored is not None and stored.get("inputs") == inputs:
         return stored
     record: dict[str, Any] = {
@@ -328,7 +348,7 @@ def solve_point(
         study.value_name: value,
     }
     with _LOCK, single_blas_thread():
-        job = study_job(study)
+        job = study_job(study, terms)
         spec = point_spec(job.spec, study.objective, value)
         t0 = time.perf_counter()
         outcome = _optimize(job, spec, x_start)
@@ -351,7 +371,7 @@ def solve_point(
 def _optimize(job: Job, spec: OptimizationSpec, x_start: list[float] | None) -> dict[str, Any]:
     """One ``optimize`` call as record fields (an analysis error is a failed point)."""
     try:
-        _, res = optimize_converged(
+        model, res = optimize_converged(
             job.model,
             job.space,
             spec,
@@ -359,7 +379,7 @@ def _optimize(job: Job, spec: OptimizationSpec, x_start: list[float] | None) -> 
         )
     except AnalysisError as exc:
         return _failed(f"analysis failed: {exc}")
-    return _outcome(res)
+    return {**_outcome(res), "terms": model.aircraft.ritz.terms}
 
 
 #: The keys of a flutter result (``FlutterResult.to_dict``) a trade-off point keeps.
@@ -675,15 +695,17 @@ def _short(study: Study, rec: dict[str, Any]) -> str:
 def monotonicity_violations(points: Sequence[dict[str, Any]], rtol: float = 1e-6) -> list[int]:
     """Converged points that a converged point with a smaller value dominates.
 
-    Max-flutter: more budget never gives less flutter q; min-weight: a higher
-    required q never needs less weight. A violation means a local optimum.
+    Max-flutter: more budget never gives a lower verified bound beta (the flutter q,
+    or q_cap for a point flutter-free up to it: q above the cap is not sought);
+    min-weight: a higher required q never needs less weight. A violation means a
+    local optimum.
     """
     conv = [p for p in points if p["status"] == "converged"]
     if not conv:
         return []
     key = "budget" if "budget" in conv[0] else "q_required"
     conv.sort(key=lambda p: p[key])
-    metric = "q_flutter" if key == "budget" else "weight"
+    metric = "beta" if key == "budget" else "weight"
     out, best = [], -math.inf
     for p in conv:
         v = p[metric]
@@ -838,6 +860,8 @@ def tradeoff_report(s: dict[str, Any]) -> str:
             f"{x:.6g}" if x is not None else "-"
             for x in (p["weight"], p["q_flutter"], p["lambda_a"])
         ]
+        if p["status"] == "converged" and p["q_flutter"] is None and p.get("beta"):
+            cells[1] = f">={p['beta']:.6g}"  # flutter-free up to the bound (q_cap)
         lines.append(
             f"  {v:>18.6g} {cells[0]:>14} {cells[1]:>14} {cells[2]:>9} "
             f"{p['mechanism'] or '-':>15} {p['status']}"
@@ -848,6 +872,11 @@ def tradeoff_report(s: dict[str, Any]) -> str:
         lines.append(
             f"  baseline design: weight {b['weight']:.6g} {u['force']}, flutter q "
             f"{b['q_flutter']:.6g} {u['pressure']} ({b['mechanism']})"
+        )
+    if any(p["status"] == "converged" and p["q_flutter"] is None for p in s["points"]):
+        lines.append(
+            "  >=: flutter-free up to the bound beta = design.q_cap (no flutter found up to"
+            " 1.5 beta); the weight of such a point is not minimised"
         )
     if s["monotonicity_violations"]:
         lines.append(
