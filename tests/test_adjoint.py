@@ -23,6 +23,8 @@ from mdo.optimization.sensitivities import (
     DesignFrequencies,
     MatrixDerivatives,
     elastic_frequencies,
+    least_damped,
+    root_vectors,
 )
 from mdo.problem import ProblemError
 from mdo.run import prepare
@@ -183,3 +185,60 @@ def test_bad_links_are_one_line_errors(tmp_path, capsys, variable: dict, reason:
     lines = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(lines) == 1
     assert lines[0].startswith(f"error: {path}: design.variables[1].layers: ")
+
+
+#: IS1 with the mass centre further forward and less pitch inertia: its free aircraft
+#: diverges statically (a real root through zero, beside the exact climb root).
+DIVERGING_IS1 = """
+[design]
+objective = "min-weight"
+q_required = 100.0
+
+[[design.variables]]
+kind = "thickness"
+layers = [3]
+lower = 0.005
+upper = 0.2
+degree = [1, 1]
+"""
+
+
+def test_a_free_aircraft_diverging_statically_has_exact_damping_gradients(tmp_path) -> None:
+    """At its static divergence q the free aircraft has a real root at zero, next to the
+    climb root: T(lambda) is nearly singular in the plunge too, and its null vector loses
+    the mode (the damping gradient was 4.97 x too small). The state-space vectors
+    (``RootVectors`` from ``Aeroelastic.derivative_vectors``) give the adjoint and the
+    complex-step Jacobians, which match central differences along three random
+    directions (1e-6)."""
+    text = (PROBLEMS / "is1.toml").read_text(encoding="utf-8")
+    text = text.replace("pitch_inertia = 5.0e7", "pitch_inertia = 2.0e7")
+    text = text.replace("cg_root_chord_fraction = -0.25", "cg_root_chord_fraction = -0.2")
+    path = tmp_path / "is1_diverging.toml"
+    path.write_text(text + DIVERGING_IS1, encoding="utf-8")
+    job = prepare(path, {**COARSE, "design.ipopt.print_level": 0})
+    space, x = job.space, job.space.x0
+    fr = analyse_flutter(job.model, space.p(x))
+    static = [c for c in fr.crossings if c.kind == "onset" and abs(c.lam.imag) < 1e-9]
+    assert static, f"no static onset in {[(c.q, c.lam) for c in fr.crossings]}"
+    q_d = static[0].q
+    spec = damping_spec(job.model, job.spec, fr.omega_1)
+    spec = type(spec)((1.0,), 2, spec.airspeed, spec.free, spec.omega_ref)
+    adjoint = DesignDamping(job.model, space, spec)
+    g, J, _ = adjoint.values(x, q_d, True)
+    assert abs(g[0]) < 1e-6  # the constrained root is the one at zero
+    mats = job.model.evaluate(space.p(x))
+    lam = least_damped(spec, *(mats[k] for k in ("M", "Kc", "KA", "H")), q_d)[1][0].lam
+    vec = root_vectors(*(mats[k] for k in ("M", "Kc", "KA", "H")), spec.airspeed, q_d, lam)
+    assert vec.mass is not None  # the state-space vectors, not T's null vectors
+    _, J_cs, _ = DesignDamping(job.model, space, spec, "complex-step").values(x, q_d, True)
+    assert J == pytest.approx(J_cs, rel=1e-8, abs=1e-10 * np.abs(J).max())
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        d = rng.standard_normal(space.size) * space.scale
+
+        def g_along(t: float, d=d) -> np.ndarray:
+            return adjoint.values(x + t * d, q_d, False)[0]
+
+        h = 1e-4
+        fd = (8 * (g_along(h / 2) - g_along(-h / 2)) - (g_along(h) - g_along(-h))) / (6 * h)
+        assert J @ d == pytest.approx(fd, rel=1e-6, abs=1e-6 * np.abs(fd).max())

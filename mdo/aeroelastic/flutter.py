@@ -31,6 +31,35 @@ from mdo.structure.modes import AnalysisError
 
 
 @dataclass(frozen=True)
+class DerivativeVectors:
+    """The vectors of the derivative of one root lambda of T(lambda) = lambda^2 M +
+    lambda (q/U) H + K_c + q K_A:
+
+        d lambda = -conj(b)^T (dM m + dK_c k + q dK_A k + (q/U) dH h) / den,
+        d lambda / dq = -conj(b)^T (K_A k + H h / U) / den.
+
+    With null vectors T a = 0, b^H T = 0: m = lambda^2 a, k = a, h = lambda a and
+    den = b^H T'(lambda) a. ``Aeroelastic.derivative_vectors`` gives them from the
+    state space without dividing by lambda.
+
+    Attributes
+    ----------
+    left : np.ndarray
+        b.
+    mass, stiffness, damping : np.ndarray
+        m, k and h, over the coordinates of M.
+    den : complex
+        The denominator.
+    """
+
+    left: np.ndarray
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    den: complex
+
+
+@dataclass(frozen=True)
 class Aeroelastic:
     """Numeric matrices of one design, all conformal with M.
 
@@ -109,6 +138,26 @@ class Aeroelastic:
         A0, A1 = self._affine
         return float(np.linalg.norm(A0, 1) / max(np.linalg.norm(A1, 1), np.finfo(float).tiny))
 
+    def rigid_roots(self, q: float) -> np.ndarray:
+        """The two roots of the rigid aircraft at dynamic pressure q [1/s] (free aircraft).
+
+        Plunge and pitch alone, the elastic coordinates held at zero:
+        lambda^2 M_rr + lambda (q/U) H_rr + q K_A,rr over [w_R, psi_R] (the leading
+        2 x 2 blocks), in state form over [psi_R, w_R', psi_R'] (w_R has no stiffness
+        and no load). Of its three roots the one nearest zero (the steady climb, zero
+        for piston theory) is dropped; the other two (the short period, or a real pair
+        when statically unstable) leave zero like sqrt(q) and are the aircraft's rigid
+        roots to leading order in q. Larger imaginary part first, then larger real part.
+        """
+        Minv = np.linalg.inv(self.M[:2, :2])
+        F = np.zeros((3, 3))
+        F[0, 2] = 1.0
+        F[1:, 0] = -q * (Minv @ self.KA[:2, 1])
+        F[1:, 1:] = -(q / self.U) * (Minv @ self.H[:2, :2])
+        lam = np.linalg.eigvals(F)
+        lam = np.delete(lam, np.argmin(np.abs(lam)))
+        return lam[np.lexsort((-lam.real, -lam.imag))]
+
     def state_matrix(self, q: float) -> tuple[np.ndarray, np.ndarray]:
         """Deflated state matrix A(q) and dA/dq (A is affine in q)."""
         A0, A1 = self._affine
@@ -145,6 +194,40 @@ class Aeroelastic:
         else:
             r = np.concatenate([[0.0], z[:nd]]) if self.free else z[:nd]
         return r
+
+    def derivative_vectors(
+        self, y: np.ndarray, u: np.ndarray, lam: complex, q: float
+    ) -> DerivativeVectors:
+        """The vectors of d lambda of a root from right and left eigenvectors y, u of
+        ``state_matrix(q)`` (``DerivativeVectors``: d lambda = -conj(b)^T (dM m + dK_c k +
+        q dK_A k + (q/U) dH h) / den).
+
+        With the state z = [x, v] (x the displacements without w_R, v the rates) and
+        the left vector w, d lambda = w^H dF z / w^H z, whose rate rows give
+        b = M^-1 w_v, k = [0, x], h = v and m = lambda v_e, v_e the rates of the
+        eigenvector itself, and den = w^H z. A free aircraft's z and w are
+        Q [0; y] and Q [0; u] (the climb state Q e_1 left out: dF and d F/dq
+        annihilate it and w is orthogonal to it); the eigenvector's own rates add
+        (c y / lambda) times the climb state's, so m = lambda v + (c y) (Q e_1)_v,
+        c = (Q^T F Q)[0, 1:]. Nothing is divided by lambda: for a free
+        aircraft's root near zero (a static divergence beside the climb root) these
+        are well conditioned where the null vectors of T are not.
+        """
+        m = self.M.shape[0]
+        if self.free:
+            F0, F1 = self._state
+            Q = self._deflation
+            c = (Q.T @ (F0 + q * F1) @ Q)[0, 1:]
+            z = Q[:, 1:] @ y
+            w = Q[:, 1:] @ u
+            nd = m - 1
+            mass = lam * z[nd:] + (c @ y) * Q[nd:, 0]
+            stiffness = np.concatenate([[0.0], z[:nd]])
+        else:
+            z, w, nd = y, u, m
+            mass, stiffness = lam * z[nd:], z[:nd]
+        left = np.linalg.solve(self.M, w[nd:])
+        return DerivativeVectors(left, mass, stiffness, z[nd:], complex(np.vdot(w, z)))
 
     def expand(self, r: np.ndarray) -> np.ndarray:
         """Model coordinates [w_R, psi_R, a_w] (or a_w) of reduced ones (identity if unreduced)."""
@@ -451,14 +534,22 @@ def _name(label: str) -> str:
     return label.removesuffix(" (-)")
 
 
-def _assign(prev: Roots, pred: np.ndarray, new: Roots, scale: float) -> tuple[np.ndarray, float]:
+def _assign(
+    prev: Roots, pred: np.ndarray, new: Roots, scale: float, leaving: np.ndarray | None = None
+) -> tuple[np.ndarray, float]:
     """Permutation of the new roots onto the branches (globally optimal assignment).
 
     Cost = (1 - MAC of the state eigenvectors) + |lambda_pred - lambda_new| / scale,
-    lambda_pred the first-order prediction from the exact derivative. Returns the
-    permutation and the worst cost of an assigned pair.
+    lambda_pred the prediction of ``_advance``. Rows ``leaving`` (the rigid roots
+    leaving zero at q = 0) cost the distance alone: the eigenvectors of the defective
+    zero root are displacements only, those of the roots leaving it have a rate part
+    |lambda| times larger, so their MAC measures |lambda| in 1/s, not the branch.
+    Returns the permutation and the worst cost of an assigned pair.
     """
-    cost = (1.0 - _mac(prev.right, new.right)) + np.abs(pred[:, None] - new.lam[None, :]) / scale
+    shape = 1.0 - _mac(prev.right, new.right)
+    if leaving is not None:
+        shape[leaving] = 0.0
+    cost = shape + np.abs(pred[:, None] - new.lam[None, :]) / scale
     rows, cols = scipy.optimize.linear_sum_assignment(cost)
     return cols[np.argsort(rows)], float(cost[rows, cols].max())
 
@@ -484,14 +575,39 @@ ROUNDOFF = 1e-9
 MAX_SOLVES = 3000
 
 
-def _predicted(prev: Roots, new: Roots, omega_ref: float) -> bool:
-    """Whether the exact derivatives at both ends predict every branch's damping.
+def _predicted(
+    prev: Roots,
+    new: Roots,
+    omega_ref: float,
+    rigid: tuple[np.ndarray, np.ndarray] | None = None,
+) -> bool:
+    """Whether the predictions from both ends give every branch's damping.
 
-    ``new`` is already assigned to the branches of ``prev``. Rigid roots still at
-    zero (they leave it like sqrt(q)) are not held to it.
+    ``new`` is already assigned to the branches of ``prev``. The prediction from
+    each end is first order with the exact derivative there, except for the rows of
+    ``rigid`` = (mask, roots): the rigid roots leaving zero at q = 0, whose
+    derivative is unbounded there, are predicted from q = 0 by the rigid aircraft
+    (``Aeroelastic.rigid_roots``), and they must stay below the lowest elastic
+    frequency (the rigid and elastic frequencies do not swap order inside the step,
+    so the hidden-coalescence search sees every such swap). Rigid roots still at
+    zero at both ends are not held to it.
     """
     h = new.q - prev.q
-    moving = (np.abs(prev.lam) > ZERO_ROOT * omega_ref) & (np.abs(new.lam) > ZERO_ROOT * omega_ref)
+    away = np.abs(new.lam) > ZERO_ROOT * omega_ref
+    moving = (np.abs(prev.lam) > ZERO_ROOT * omega_ref) & away
+    floor = ROUNDOFF * max(np.max(np.abs(prev.lam)), np.max(np.abs(new.lam)))
+    if rigid is not None:
+        mask, roots = rigid
+        la, lb, pred = prev.lam[mask], new.lam[mask], roots
+        lb_back = lb - h * new.dlam_dq[mask]
+        miss = np.maximum(np.abs((lb - pred).real), np.abs((la - lb_back).real))
+        scale = np.maximum(np.abs(la.real), np.abs(lb.real)) + floor
+        check = away[mask]
+        if np.any(miss[check] > TRACK_PREDICTION * scale[check]):
+            return False
+        elastic = new.lam[~mask]
+        if elastic.size and np.max(np.abs(lb.imag)) >= np.min(np.abs(elastic.imag)):
+            return False
     if not np.any(moving):
         return True
     la, lb = prev.lam[moving], new.lam[moving]
@@ -499,7 +615,6 @@ def _predicted(prev: Roots, new: Roots, omega_ref: float) -> bool:
         np.abs((lb - la - h * prev.dlam_dq[moving]).real),
         np.abs((la - lb + h * new.dlam_dq[moving]).real),
     )
-    floor = ROUNDOFF * max(np.max(np.abs(prev.lam)), np.max(np.abs(new.lam)))
     scale = np.maximum(np.abs(la.real), np.abs(lb.real)) + floor
     return bool(np.all(miss <= TRACK_PREDICTION * scale))
 
@@ -516,13 +631,18 @@ def _advance(
     branch (``_predicted``), or the step is below TRACK_MIN_STEP of q."""
     prev = hist[-1]
     new = solve_roots(ae, q) if new is None else new
-    # a root at zero (rigid) has an unbounded derivative there: predicted to stay put
+    # a root at zero (rigid) has an unbounded derivative there: predicted to stay put,
+    # or, the two rigid roots of a free aircraft at q = 0, by the rigid aircraft
     at_zero = np.abs(prev.lam) <= ZERO_ROOT * omega_ref
     pred = np.where(at_zero, prev.lam, prev.lam + prev.dlam_dq * (q - prev.q))
-    perm, worst = _assign(prev, pred, new, omega_ref)
+    rigid = None
+    if ae.free and prev.q == 0.0 and np.count_nonzero(at_zero) == 2:
+        rigid = (at_zero, ae.rigid_roots(q))
+        pred[at_zero] = rigid[1]
+    perm, worst = _assign(prev, pred, new, omega_ref, None if rigid is None else at_zero)
     new = new.take(perm)
     if q - prev.q > TRACK_MIN_STEP * q and not (
-        worst <= TRACK_COST and _predicted(prev, new, omega_ref)
+        worst <= TRACK_COST and _predicted(prev, new, omega_ref, rigid)
     ):
         if len(hist) > MAX_SOLVES:
             raise AnalysisError(
@@ -580,8 +700,9 @@ def refine_crossing(
     (``root_near``: the root nearest the first-order prediction from the previous
     iterate, by inverse iteration), from the secant point of the bracket: a step
     that leaves the bracket, or is not below half the step before the last, is a
-    bisection instead. It stops when the next step is below ``rtol`` q + 1e-14
-    max(|qb|, 1) [force/length^2]; the q returned is the last one evaluated.
+    bisection instead. It stops when the next step (Newton's, even where it is
+    not taken, or the bisection's) is below ``rtol`` q + 1e-14 max(|qb|, 1)
+    [force/length^2]; the q returned is the last one evaluated.
 
     Where one end's real part is a neutral round-off value of the same sign as
     the other's, the bracket is on Re(lambda) - s, with s the round-off
@@ -609,6 +730,8 @@ def refine_crossing(
             return float(q), lam
         neg, pos = (q, pos) if f < 0.0 else (neg, q)
         newton = q - f / dlam.real if dlam.real != 0.0 else math.inf
+        if abs(newton - q) <= rtol * abs(q) + xtol:
+            return float(q), lam  # Newton's next step is below the tolerance
         inside = min(neg, pos) < newton < max(neg, pos)
         q_next = newton if inside and abs(newton - q) < 0.5 * step_old else 0.5 * (neg + pos)
         step_old, step = step, abs(q_next - q)
@@ -657,7 +780,7 @@ def crossings(ae: Aeroelastic, sw: Sweep, omega_ref: float) -> list[Crossing]:
     """
     floor = ROUNDOFF * np.max(np.abs(sw.lam), axis=1)  # per sample: no sign below it
     slope_floor = ROUNDOFF * np.max(np.abs(sw.dlam_dq[0]))
-    candidates = _candidate_intervals(sw, floor, slope_floor, omega_ref)
+    candidates = _conjugates(sw, _candidate_intervals(sw, floor, slope_floor, omega_ref))
     out = [
         c
         for b, k in zip(*np.nonzero(candidates.T), strict=True)
@@ -696,6 +819,22 @@ def _candidate_intervals(
     )
     rigid = np.abs(la) < ZERO_ROOT * omega_ref
     return np.where(rigid, at_zero & unstable_b, elastic)
+
+
+def _conjugates(sw: Sweep, candidates: np.ndarray) -> np.ndarray:
+    """``candidates`` without the lower-half-plane branches whose conjugate is another
+    branch at both ends of the interval.
+
+    Their crossings are the conjugates of that branch's (the state matrix is real),
+    which ``crossings`` reports; they are not refined.
+    """
+    out = candidates.copy()
+    for k, b in zip(*np.nonzero(candidates), strict=True):
+        la, lb = sw.lam[k, b], sw.lam[k + 1, b]
+        if la.imag < 0.0 and lb.imag < 0.0:
+            twin = (sw.lam[k] == la.conjugate()) & (sw.lam[k + 1] == lb.conjugate())
+            out[k, b] = not np.any(twin)
+    return out
 
 
 def _interval_crossings(
@@ -789,7 +928,9 @@ def _hidden_coalescences(
     while the damping at both ends shows nothing. Wherever the frequencies of
     two stable branches swap order, the larger real part of their two roots is
     maximised over the interval; if it is positive, both crossings are refined.
-    Only intervals starting below ``q_limit`` (the first onset found otherwise)
+    A difference of frequencies within the round-off floor (ROUNDOFF max|lambda|:
+    a coalesced pair) has no order and is no swap; at q = 0 the roots count as
+    stable (undamped up to round-off). Only intervals starting below ``q_limit`` (the first onset found otherwise)
     are searched: above it a hidden hump cannot change the first onset, and at
     high q the frequencies of many stable branches cross.
     """
@@ -802,12 +943,15 @@ def _hidden_coalescences(
         if sw.q[k - 1] >= q_limit:
             break
         la, lb = sw.lam[k - 1], sw.lam[k]
-        osc = np.nonzero(low & (la.imag > tiny) & (lb.imag > tiny) & (la.real < 0) & (lb.real < 0))[
-            0
-        ]
+        stable_a = (la.real < 0) | (sw.q[k - 1] == 0.0)  # undamped at q = 0 up to round-off
+        osc = np.nonzero(low & (la.imag > tiny) & (lb.imag > tiny) & stable_a & (lb.real < 0))[0]
         d_a = la.imag[osc][:, None] - la.imag[osc][None, :]
         d_b = lb.imag[osc][:, None] - lb.imag[osc][None, :]
-        for ii, jj in zip(*np.nonzero(np.triu(d_a * d_b < 0.0, 1)), strict=True):
+        # a frequency difference within round-off (a coalesced pair) has no order
+        ordered = (np.abs(d_a) > ROUNDOFF * np.max(np.abs(la))) & (
+            np.abs(d_b) > ROUNDOFF * np.max(np.abs(lb))
+        )
+        for ii, jj in zip(*np.nonzero(np.triu((d_a * d_b < 0.0) & ordered, 1)), strict=True):
             i, j = osc[ii], osc[jj]
             qa, qb = float(sw.q[k - 1]), float(sw.q[k])
             pair = np.array([[la[i], la[j]], [lb[i], lb[j]]])

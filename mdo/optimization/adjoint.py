@@ -202,17 +202,26 @@ class Sensitivity:
         out = _real_times(self.tables.strains, e)
         return out.reshape(len(STRAIN_NAMES), self.points, -1)
 
-    def weights(self, left: np.ndarray, right: np.ndarray, coef: np.ndarray) -> Weights:
-        """The ``Weights`` of sum_X coef_X conj(b)^T dX a, one functional per column.
+    def weights(
+        self,
+        left: np.ndarray,
+        right: np.ndarray,
+        coef: np.ndarray,
+        mass: np.ndarray | None = None,
+        damping: np.ndarray | None = None,
+    ) -> Weights:
+        """The ``Weights`` of sum_X coef_X conj(b)^T dX a_X, one functional per column.
 
         Parameters
         ----------
         left : np.ndarray
             conj(b) of each functional, columns over the coordinates of M.
         right : np.ndarray
-            a of each functional, the same shape.
+            a of each functional, the same shape: a_X of K_c and K_A.
         coef : np.ndarray
             (functionals, 4): the weights of M, K_c, K_A / q and H / q.
+        mass, damping : np.ndarray, optional
+            a_X of M and of H (``sensitivities.RootVectors``); default ``right``.
 
         Notes
         -----
@@ -224,8 +233,12 @@ class Sensitivity:
         """
         cM, cK, cKA, cH = (coef[:, i] for i in range(4))
         W = self.model.quadrature.weight[:, None]
+        mass = right if mass is None else mass
+        damping = right if damping is None else damping
         ub, _ = self._displacement(left)
         ua, sa = self._displacement(right)
+        um = ua if mass is right else self._displacement(mass)[0]
+        uh = ua if damping is right else self._displacement(damping)[0]
         eb, ea = self._strains(left), self._strains(right)
         index = {name: i for i, name in enumerate(STRAIN_NAMES)}
         row = {name: i for i, name in enumerate(STIFFNESS)}
@@ -234,10 +247,10 @@ class Sensitivity:
             i, j = index[a], index[b]
             sigma[row[kind + key]] += eb[i] * ea[j] if a == b else eb[i] * ea[j] + eb[j] * ea[i]
         sigma[: len(STIFFNESS)] *= W * cK
-        sigma[-2] = W * cM * ub * ua
-        sigma[-1] = W * (cKA * ub * sa + cH * ub * ua)
+        sigma[-2] = W * cM * ub * um
+        sigma[-1] = W * (cKA * ub * sa + cH * ub * uh)
         if self.model.free:
-            reference = self._reference_weight(left, right, ub, ua, sa, cM, cKA, cH)
+            reference = self._reference_weight(left, (mass, damping), ub, (um, uh), sa, coef)
         else:
             reference = np.zeros(left.shape[1], dtype=complex)
         return Weights(sigma.transpose(2, 0, 1), reference)
@@ -245,29 +258,31 @@ class Sensitivity:
     def _reference_weight(
         self,
         left: np.ndarray,
-        right: np.ndarray,
+        rights: tuple[np.ndarray, np.ndarray],
         ub: np.ndarray,
-        ua: np.ndarray,
+        displacements: tuple[np.ndarray, np.ndarray],
         sa: np.ndarray,
-        cM: np.ndarray,
-        cKA: np.ndarray,
-        cH: np.ndarray,
+        coef: np.ndarray,
     ) -> np.ndarray:
-        """d/dx_R of sum_X coef_X conj(b)^T X a: the arm x - x_R in N (dN = [0, -1, 0]).
+        """d/dx_R of sum_X coef_X conj(b)^T X a_X: the arm x - x_R in N (dN = [0, -1, 0]).
 
         M holds the wing's W m N N^T and the fuselage's m_f N_f N_f^T with
         N_f = [1, x_f - x_R]; K_A and H the wing's W C N S^T and W C N N^T.
+        ``rights`` are a_M and a_H, ``displacements`` their w_p at the points, ``sa``
+        the slope of a_KA.
         """
         quad, fus = self.model.quadrature, self.model.aircraft.fuselage
         mw = (quad.weight * self.m)[:, None]
         cw = (quad.weight * self.c_hat)[:, None]
-        b0, b1, a0, a1 = left[0], left[1], right[0], right[1]
+        (m0, m1), (_, h1) = (r[:2] for r in rights)
+        um, uh = displacements
+        b0, b1 = left[0], left[1]
         arm_f = fus.x_cg - self.x_ref
-        fuselage = fus.mass * (b1 * (a0 + arm_f * a1) + (b0 + arm_f * b1) * a1)
-        d_mass = -np.sum(mw * (b1 * ua + ub * a1), axis=0) - fuselage
+        fuselage = fus.mass * (b1 * (m0 + arm_f * m1) + (b0 + arm_f * b1) * m1)
+        d_mass = -np.sum(mw * (b1 * um + ub * m1), axis=0) - fuselage
         d_ka = -np.sum(cw * b1 * sa, axis=0)
-        d_h = -np.sum(cw * (b1 * ua + ub * a1), axis=0)
-        return cM * d_mass + cKA * d_ka + cH * d_h
+        d_h = -np.sum(cw * (b1 * uh + ub * h1), axis=0)
+        return coef[:, 0] * d_mass + coef[:, 2] * d_ka + coef[:, 3] * d_h
 
     def _partials(self) -> tuple[np.ndarray, np.ndarray]:
         """(d fields / dt_j, d fields / dphi_j) at the points, each (layers, fields, points).

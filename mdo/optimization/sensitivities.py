@@ -172,19 +172,51 @@ def null_vectors(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class RootVectors:
-    """Right and left eigenvectors of T(lambda) and the denominator of d lambda.
+    """The vectors of the derivative of one root lambda of T(lambda):
+
+        d lambda = -conj(b)^T (c_M dM m + dK_c a + q dK_A a + c_H (q/U) dH h) / den,
+
+    with m = h = a, c_M = lambda^2 and c_H = lambda for the null vectors T a = 0,
+    b^H T = 0 (den = b^H T'(lambda) a, T' = 2 lambda M + (q/U) H), or the
+    state-space vectors of ``flutter.DerivativeVectors`` (c_M = c_H = 1).
 
     Attributes
     ----------
     right, left : np.ndarray
-        a and b: T a = 0, b^H T = 0 (unit norm).
+        a and b (the stiffness vector of the state-space form).
     den : complex
-        b^H T'(lambda) a, T' = 2 lambda M + (q/U) H.
+        The denominator.
+    mass, damping : np.ndarray or None
+        m and h when they are not a (the state-space form), else None.
     """
 
     right: np.ndarray
     left: np.ndarray
     den: complex
+    mass: np.ndarray | None = None
+    damping: np.ndarray | None = None
+
+    def coefficients(self, lam: complex) -> tuple[complex, complex]:
+        """(c_M, c_H)."""
+        return (lam * lam, lam) if self.mass is None else (1.0, 1.0)
+
+    def vectors(self) -> tuple[np.ndarray, np.ndarray]:
+        """(m, h)."""
+        if self.mass is None or self.damping is None:
+            return self.right, self.right
+        return self.mass, self.damping
+
+    def dq(self, KA: np.ndarray, H: np.ndarray, U: float, lam: complex) -> complex:
+        """d lambda / dq = -conj(b)^T (K_A a + c_H H h / U) / den."""
+        b = self.left.conj()
+        if self.mass is None:
+            return complex(-(b @ ((lam * H / U + KA) @ self.right)) / self.den)
+        return complex(-(b @ (KA @ self.right + (H @ self.damping) / U)) / self.den)
+
+
+#: ||a_elastic|| / |a_plunge| of a free aircraft's null vector of T below which
+#: ``root_vectors`` takes the state-space vectors instead.
+PLUNGE_DOMINATED = 1e-3
 
 
 def root_vectors(
@@ -196,10 +228,30 @@ def root_vectors(
     q: float,
     lam: complex,
 ) -> RootVectors:
-    """Eigenvectors of the root lambda of T(lambda) = lambda^2 M + lambda (q/U) H + K_c + q K_A."""
+    """The derivative vectors of the root lambda of T(lambda) = lambda^2 M +
+    lambda (q/U) H + K_c + q K_A.
+
+    The null vectors of T, except for a free aircraft's real root near zero (a
+    static divergence, crossing zero beside the exact climb root): there T is
+    nearly singular in two directions (the plunge w_R, on which T acts as
+    lambda, and the mode), its null vector comes out as the plunge, and the
+    elastic part that carries the design sensitivity is lost (measured: a
+    damping gradient 4.97 x too small). When the null vector is that
+    plunge-dominated (``PLUNGE_DOMINATED``) the vectors are those of the
+    deflated state matrix, where the climb root is removed
+    (``flutter.Aeroelastic.derivative_vectors``: nothing divided by lambda).
+    """
     T = lam * lam * M + lam * (q / U) * H + Kc + q * KA
     a, b = null_vectors(T)
-    return RootVectors(a, b, complex(b.conj() @ ((2.0 * lam * M + (q / U) * H) @ a)))
+    ignorable = not Kc[:, 0].any() and not KA[:, 0].any()  # free aircraft: w_R ignorable
+    if not ignorable or np.linalg.norm(a[1:]) >= PLUNGE_DOMINATED * abs(a[0]):
+        return RootVectors(a, b, complex(b.conj() @ ((2.0 * lam * M + (q / U) * H) @ a)))
+    ae = Aeroelastic(M, Kc, KA, H, U, True)
+    A, _ = ae.state_matrix(q)
+    roots, left, right = scipy.linalg.eig(A, left=True, right=True, check_finite=False)
+    j = int(np.argmin(np.abs(roots - lam)))
+    d = ae.derivative_vectors(right[:, j], left[:, j], complex(roots[j]), q)
+    return RootVectors(d.stiffness, d.left, d.den, d.mass, d.damping)
 
 
 def root_gradient(
@@ -214,18 +266,19 @@ def root_gradient(
 ) -> np.ndarray:
     """d lambda / dv (complex) for one simple root lambda at q = s beta."""
     vec = root_vectors(M, Kc, KA, H, U, q, lam)
-    a, b, den = vec.right, vec.left, vec.den
-    outer = np.outer(b.conj(), a)  # D_ij = conj(b_i) a_j
-    d_lam = np.concatenate(
+    b, den = vec.left.conj(), vec.den
+    c_m, c_h = vec.coefficients(lam)
+    m, h = vec.vectors()
+    outer = np.outer(b, vec.right)  # D_ij = conj(b_i) a_j
+    return np.concatenate(
         [
-            (-lam * lam / den * outer).ravel(order="F"),
+            (-c_m / den * np.outer(b, m)).ravel(order="F"),
             (-1.0 / den * outer).ravel(order="F"),
             (-q / den * outer).ravel(order="F"),
-            (-lam * q / U / den * outer).ravel(order="F"),
-            [-(b.conj() @ ((lam * H / U + KA) @ a)) / den * s],
+            (-c_h * q / U / den * np.outer(b, h)).ravel(order="F"),
+            [vec.dq(KA, H, U, lam) * s],
         ]
     )
-    return d_lam
 
 
 def root_design_gradients(
@@ -262,18 +315,16 @@ def root_design_gradients(
     M, Kc, KA, H = (mats[k] for k in ("M", "Kc", "KA", "H"))
     U = model.flight.airspeed
     vecs = [root_vectors(M, Kc, KA, H, U, r.q, r.lam) for r in roots]
-    lam = np.array([r.lam for r in roots])
     q = np.array([r.q for r in roots])
     den = np.array([v.den for v in vecs])
+    c_m, c_h = np.array([v.coefficients(r.lam) for v, r in zip(vecs, roots, strict=True)]).T
     left = np.column_stack([v.left.conj() for v in vecs])
     right = np.column_stack([v.right for v in vecs])
-    coef = -np.column_stack([lam * lam, np.ones_like(lam), q + 0j, lam * q / U]) / den[:, None]
+    mass, damping = (np.column_stack(c) for c in zip(*(v.vectors() for v in vecs), strict=True))
+    coef = -np.column_stack([c_m, np.ones_like(c_m), q + 0j, c_h * q / U]) / den[:, None]
     sens = Sensitivity(model, tab or tables(model), space.p(x), mats["K"])
-    d_x = sens.gradient(sens.weights(left, right, coef), space)
-    d_q = [
-        -(v.left.conj() @ ((r.lam * H / U + KA) @ v.right)) / v.den
-        for v, r in zip(vecs, roots, strict=True)
-    ]
+    d_x = sens.gradient(sens.weights(left, right, coef, mass, damping), space)
+    d_q = [v.dq(KA, H, U, r.lam) for v, r in zip(vecs, roots, strict=True)]
     return d_x, np.real(d_q)
 
 
