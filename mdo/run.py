@@ -18,6 +18,7 @@ from typing import Any
 
 import casadi as ca
 
+from mdo.aeroelastic.aerodynamics import Flight
 from mdo.aeroelastic.envelope import margin_points, matched_point
 from mdo.files import jsonable, replace_folder
 from mdo.optimization.convex import BudgetError, check_budget
@@ -36,9 +37,9 @@ from mdo.optimization.optimize import (
     optimize_converged,
 )
 from mdo.plots import plot_envelope, plot_flutter, plot_history, plot_thickness_maps
-from mdo.problem import Problem, ProblemError, load_problem
+from mdo.problem import DesignIn, Problem, ProblemError, load_problem
 from mdo.refinement import refined_flutter
-from mdo.structure.aircraft import lambda_a_per_q
+from mdo.structure.aircraft import Aircraft, lambda_a_per_q
 from mdo.structure.model import StructuralModel, build_structural_model
 
 
@@ -64,7 +65,25 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
     design = problem.spec.design
     if design is None:
         raise ProblemError(path, "design", "a [design] section is required for mdo run")
-    groups = [
+    groups = variable_groups(design)
+    try:
+        aircraft = prepare_aircraft(problem.aircraft, groups)
+    except ValueError as exc:
+        raise ProblemError(path, "design.variables", str(exc)) from None
+    conditions = envelope_conditions(problem) if design.envelope_margin else ()
+    model = design_model(aircraft, [c.flight for c in conditions] or [problem.flight])
+    try:
+        space = design_space(model.aircraft, model.layout, model.p0, groups)
+    except ValueError as exc:
+        raise ProblemError(path, "design.variables", str(exc)) from None
+    _check_solver_options(path, design)
+    spec = optimization_spec(path, design, model, space, conditions)
+    return Job(problem, model, space, spec, groups)
+
+
+def variable_groups(design: DesignIn) -> list[VariableGroup]:
+    """The ``[[design.variables]]`` as variable groups (angles in radians)."""
+    return [
         VariableGroup(
             v.kind,
             tuple(v.layers),
@@ -74,51 +93,44 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
         )
         for v in design.variables
     ]
-    try:
-        aircraft = prepare_aircraft(problem.aircraft, groups)
-    except ValueError as exc:
-        raise ProblemError(path, "design.variables", str(exc)) from None
-    conditions = envelope_conditions(problem) if design.envelope_margin else ()
-    flights = [c.flight for c in conditions] or [problem.flight]
-    if aircraft.ritz.auto:
-        # the finest of the levels whose flutter q of the start design is within
-        # ritz.tolerance at each flight condition
-        refined = [refined_flutter(aircraft, f).model for f in flights]
-        model = max(refined, key=lambda m: m.space.size)
-        model = dataclasses.replace(model, flight=flights[0])
-        aircraft = model.aircraft
-    else:
-        model = build_structural_model(aircraft, flights[0])
-    try:
-        space = design_space(aircraft, model.layout, model.p0, groups)
-    except ValueError as exc:
-        raise ProblemError(path, "design.variables", str(exc)) from None
-    g = aircraft.units.g
-    w_vec = laminate_weight_vector(model, g)
-    weight0 = float(w_vec @ space.p(space.x0))
+
+
+def design_model(aircraft: Aircraft, flights: list[Flight]) -> StructuralModel:
+    """The model the optimization starts on, at the first flight condition.
+
+    With ``terms = "auto"`` the finest of the levels whose flutter q of the start
+    design is within ``ritz.tolerance`` at each flight condition; else the file's.
+    """
+    if not aircraft.ritz.auto:
+        return build_structural_model(aircraft, flights[0])
+    refined = [refined_flutter(aircraft, f).model for f in flights]
+    return dataclasses.replace(max(refined, key=lambda m: m.space.size), flight=flights[0])
+
+
+def optimization_spec(
+    path: str | Path,
+    design: DesignIn,
+    model: StructuralModel,
+    space: DesignSpace,
+    conditions: tuple[Condition, ...],
+) -> OptimizationSpec:
+    """The NLP settings of ``[design]``: the budget (from the ratio of the start
+    design's weight) or the required q (from lambda_a), checked against the gauges."""
+    ac = model.aircraft
+    w_vec = laminate_weight_vector(model, ac.units.g)
     budget = design.weight_budget
     if design.objective == "max-flutter" and budget is None:
-        budget = design.weight_budget_ratio * weight0
+        budget = design.weight_budget_ratio * float(w_vec @ space.p(space.x0))
     q_req = design.q_required
     if design.objective == "min-weight" and q_req is None and not conditions:
-        q_req = design.lambda_a_required / lambda_a_per_q(aircraft)
+        q_req = design.lambda_a_required / lambda_a_per_q(ac)
     try:
-        check_budget(space, w_vec, budget, aircraft.units.force)
+        check_budget(space, w_vec, budget, ac.units.force)
     except BudgetError as exc:
         field = "design.weight_budget" if design.weight_budget else "design.weight_budget_ratio"
         raise ProblemError(path, field, str(exc)) from None
-    _check_ipopt_options(path, design.ipopt)
-    d = design.damping
-    fr = design.frequency
-    if design.solver == "scp" and design.q_cap is not None:
-        raise ProblemError(path, "design.q_cap", "q_cap is supported with solver = 'ipopt' only")
-    if design.solver == "scp" and (fr.min_first_hz or fr.min_separation_hz):
-        raise ProblemError(
-            path,
-            "design.frequency",
-            "frequency constraints are supported with solver = 'ipopt' only",
-        )
-    spec = OptimizationSpec(
+    d, fr = design.damping, design.frequency
+    return OptimizationSpec(
         design.objective,
         budget,
         q_req,
@@ -132,7 +144,20 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
         q_cap=design.q_cap,
         conditions=conditions,
     )
-    return Job(problem, model, space, spec, groups)
+
+
+def _check_solver_options(path: str | Path, design: DesignIn) -> None:
+    """Ipopt's options, and what the SCP path does not support (one-line errors)."""
+    _check_ipopt_options(path, design.ipopt)
+    fr = design.frequency
+    if design.solver == "scp" and design.q_cap is not None:
+        raise ProblemError(path, "design.q_cap", "q_cap is supported with solver = 'ipopt' only")
+    if design.solver == "scp" and (fr.min_first_hz or fr.min_separation_hz):
+        raise ProblemError(
+            path,
+            "design.frequency",
+            "frequency constraints are supported with solver = 'ipopt' only",
+        )
 
 
 def envelope_conditions(problem: Problem) -> tuple[Condition, ...]:
