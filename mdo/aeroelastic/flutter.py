@@ -338,10 +338,29 @@ INVERSE_ITERATION_FROM = 100
 INVERSE_ITERATIONS = 30
 
 
+def _balance(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(B, d): B = D^-1 A D, D = diag(d), the diagonal balancing of LAPACK dgebal.
+
+    The numbers of ``scipy.linalg.matrix_balance(A, permute=False, separate=True)``
+    (the same call, scaling only), without its checks and its n x n similarity matrix.
+    """
+    B, _, _, scale, info = scipy.linalg.lapack.dgebal(A, scale=1, permute=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dgebal failed (info = {info})")
+    return B, scale
+
+
 def _shifted_lu(B: np.ndarray, guess: complex) -> tuple[np.ndarray, np.ndarray] | None:
-    """LU factors of B - guess I, or None when it is singular to working precision."""
+    """LU factors of B - guess I, or None when it is singular to working precision.
+
+    A real guess (a static root) is factored in real arithmetic (the pivots and, to
+    rounding, the factors of the complex factorisation with zero imaginary parts, at
+    about 40 % of its cost); the solves with complex vectors use them as complex ones.
+    """
+    shift = complex(guess)
+    shifted = B - (shift.real if shift.imag == 0.0 else shift) * np.eye(B.shape[0])
     try:
-        lu = scipy.linalg.lu_factor(B - guess * np.eye(B.shape[0]), check_finite=False)
+        lu = scipy.linalg.lu_factor(shifted, check_finite=False)
     except (np.linalg.LinAlgError, ValueError):
         return None
     if not np.all(np.isfinite(lu[0])) or np.min(np.abs(np.diag(lu[0]))) == 0.0:
@@ -388,7 +407,7 @@ def _residual_tolerance(B: np.ndarray) -> float:
 def inverse_iteration(A: np.ndarray, guess: complex) -> complex | None:
     """The eigenvalue of A nearest ``guess`` by shifted inverse iteration, or None.
 
-    On the balanced matrix (``scipy.linalg.matrix_balance``: a diagonal similarity,
+    On the balanced matrix (``_balance``, LAPACK dgebal: a diagonal similarity,
     the same eigenvalues with entries of like size) z <- (A - sigma I)^-1 z,
     sigma = ``guess``, converges to the eigenvector of the eigenvalue nearest sigma
     at the rate |lambda_1 - sigma| / |lambda_2 - sigma| (fixed seeded start). It
@@ -397,7 +416,7 @@ def inverse_iteration(A: np.ndarray, guess: complex) -> complex | None:
     more than INVERSE_ITERATIONS steps (two nearly equidistant eigenvalues) or the
     shifted matrix is singular to working precision.
     """
-    B, _ = scipy.linalg.matrix_balance(A, permute=False)
+    B, _ = _balance(A)
     lu = _shifted_lu(B, guess)
     if lu is None:
         return None
@@ -429,7 +448,7 @@ def root_near(
     """
     A, dA = ae.state_matrix(q)
     _check(A, q)
-    B, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    B, scale = _balance(A)
     lu = _shifted_lu(B, guess)
     if lu is not None:
         tol = _residual_tolerance(B)
@@ -518,13 +537,17 @@ ZERO_ROOT = 1e-6
 def _labels(lam0: np.ndarray, omega_ref: float) -> list[str]:
     """Name the q = 0 roots: rigid (near zero) or elastic mode j by frequency."""
     zero = np.abs(lam0) < ZERO_ROOT * omega_ref
-    freqs = sorted({round(abs(v.imag), 9) for v, z in zip(lam0, zero, strict=True) if not z})
+    freqs = np.array(
+        sorted({round(abs(v.imag), 9) for v, z in zip(lam0, zero, strict=True) if not z})
+    )
+    # the nearest distinct frequency of each root (the first of equally near ones)
+    distance = np.abs(np.abs(lam0.imag)[:, None] - freqs[None, :]) if freqs.size else zero[:, None]
+    nearest = np.argmin(distance, axis=1)
     labels = []
-    for v, z in zip(lam0, zero, strict=True):
+    for v, z, j in zip(lam0, zero, nearest, strict=True):
         if z:
             labels.append("rigid pitch")
         else:
-            j = min(range(len(freqs)), key=lambda i: abs(freqs[i] - abs(v.imag)))
             labels.append(f"elastic mode {j + 1}" + (" (-)" if v.imag < 0 else ""))
     return labels
 
@@ -585,12 +608,14 @@ def _predicted(
 
     ``new`` is already assigned to the branches of ``prev``. The prediction from
     each end is first order with the exact derivative there, except for the rows of
-    ``rigid`` = (mask, roots): the rigid roots leaving zero at q = 0, whose
-    derivative is unbounded there, are predicted from q = 0 by the rigid aircraft
-    (``Aeroelastic.rigid_roots``), and they must stay below the lowest elastic
-    frequency (the rigid and elastic frequencies do not swap order inside the step,
-    so the hidden-coalescence search sees every such swap). Rigid roots still at
-    zero at both ends are not held to it.
+    ``rigid`` = (mask, roots): the rigid roots leaving zero at q = 0 like sqrt(q),
+    whose derivative is unbounded there (and whose first-order prediction back to
+    q = 0 from the other end misses by half of their value), are predicted from
+    q = 0 alone, by the rigid aircraft (``Aeroelastic.rigid_roots``, exact to
+    leading order in q), and they must stay below the lowest elastic frequency (the
+    rigid and elastic frequencies do not swap order inside the step, so the
+    hidden-coalescence search sees every such swap). Rigid roots still at zero at
+    both ends are not held to it.
     """
     h = new.q - prev.q
     away = np.abs(new.lam) > ZERO_ROOT * omega_ref
@@ -598,9 +623,8 @@ def _predicted(
     floor = ROUNDOFF * max(np.max(np.abs(prev.lam)), np.max(np.abs(new.lam)))
     if rigid is not None:
         mask, roots = rigid
-        la, lb, pred = prev.lam[mask], new.lam[mask], roots
-        lb_back = lb - h * new.dlam_dq[mask]
-        miss = np.maximum(np.abs((lb - pred).real), np.abs((la - lb_back).real))
+        la, lb = prev.lam[mask], new.lam[mask]
+        miss = np.abs((lb - roots).real)
         scale = np.maximum(np.abs(la.real), np.abs(lb.real)) + floor
         check = away[mask]
         if np.any(miss[check] > TRACK_PREDICTION * scale[check]):
@@ -661,16 +685,22 @@ def track(ae: Aeroelastic, q_grid: np.ndarray, omega_ref: float) -> Sweep:
     samples below a crossing are set by the roots, not by the grid, so the first
     onset does not depend on the range searched.
     """
+    return _tracked(ae, q_grid, omega_ref)[0]
+
+
+def _tracked(ae: Aeroelastic, q_grid: np.ndarray, omega_ref: float) -> tuple[Sweep, list[Roots]]:
+    """``track`` and the roots of every sample with their vectors, in the sweep's order."""
     hist = [solve_roots(ae, float(q_grid[0]))]
     labels = _labels(hist[0].lam, omega_ref)
     for q in q_grid[1:]:
         _advance(ae, hist, float(q), omega_ref)
-    return Sweep(
+    sweep = Sweep(
         np.array([r.q for r in hist]),
         np.array([r.lam for r in hist]),
         np.array([r.dlam_dq for r in hist]),
         labels,
     )
+    return sweep, hist
 
 
 def _branch_root(
@@ -930,9 +960,10 @@ def _hidden_coalescences(
     maximised over the interval; if it is positive, both crossings are refined.
     A difference of frequencies within the round-off floor (ROUNDOFF max|lambda|:
     a coalesced pair) has no order and is no swap; at q = 0 the roots count as
-    stable (undamped up to round-off). Only intervals starting below ``q_limit`` (the first onset found otherwise)
-    are searched: above it a hidden hump cannot change the first onset, and at
-    high q the frequencies of many stable branches cross.
+    stable (undamped up to round-off). Only intervals starting below ``q_limit``
+    (the first onset found otherwise) are searched: above it a hidden hump cannot
+    change the first onset, and at high q the frequencies of many stable branches
+    cross.
     """
     out: list[Crossing] = []
     n_q, _ = sw.lam.shape
@@ -1076,7 +1107,12 @@ class Coalescence:
 
 
 def branch_roots(
-    ae: Aeroelastic, sw: Sweep, q: float, omega_ref: float, at_q: Roots | None = None
+    ae: Aeroelastic,
+    sw: Sweep,
+    q: float,
+    omega_ref: float,
+    at_q: Roots | None = None,
+    samples: list[Roots] | None = None,
 ) -> np.ndarray:
     """Roots of every tracked branch at q, in the sweep's column order.
 
@@ -1096,6 +1132,9 @@ def branch_roots(
         Frequency scale of the tracking cost (first elastic frequency).
     at_q : Roots or None
         ``solve_roots(ae, q)`` when the caller has it (not solved again).
+    samples : list of Roots or None
+        The sweep's own roots with their vectors, in its order (``_tracked`` on
+        ``ae``), when the caller has them (the grid point is not solved again).
     """
     hit = np.nonzero(sw.q == q)[0]
     if hit.size:
@@ -1103,11 +1142,14 @@ def branch_roots(
     hi = int(np.clip(np.searchsorted(sw.q, q), 1, len(sw.q) - 1))
     lo = hi - 1
     k = lo if sw.q[lo] > 0.0 and q - sw.q[lo] <= sw.q[hi] - q else hi
-    start = solve_roots(ae, float(sw.q[k]))
-    rows, cols = scipy.optimize.linear_sum_assignment(
-        np.abs(sw.lam[k][:, None] - start.lam[None, :])
-    )
-    hist = [start.take(cols[np.argsort(rows)])]
+    if samples is not None:
+        hist = [samples[k]]
+    else:
+        start = solve_roots(ae, float(sw.q[k]))
+        rows, cols = scipy.optimize.linear_sum_assignment(
+            np.abs(sw.lam[k][:, None] - start.lam[None, :])
+        )
+        hist = [start.take(cols[np.argsort(rows)])]
     _advance(ae, hist, q, omega_ref, at_q)
     return hist[-1].lam
 
@@ -1118,6 +1160,7 @@ def coalescence(
     onset: Crossing,
     omega_ref: float,
     at_onset: Roots | None = None,
+    samples: list[Roots] | None = None,
 ) -> Coalescence:
     """Critical branch and coalescence partner of an onset (docs/flutter.md).
 
@@ -1138,11 +1181,13 @@ def coalescence(
         First elastic natural frequency [rad/s].
     at_onset : Roots or None
         ``solve_roots(ae, onset.q)`` when the caller has it (not solved again).
+    samples : list of Roots or None
+        The sweep's roots with their vectors (``branch_roots``).
     """
     static = abs(onset.lam.imag) < STATIC_CROSSING * omega_ref
     if static or onset.q <= 0.0:
         return Coalescence(onset.label, "", onset.branch, None, onset.lam)
-    lam = branch_roots(ae, sw, onset.q, omega_ref, at_onset)
+    lam = branch_roots(ae, sw, onset.q, omega_ref, at_onset, samples)
     c = int(np.argmin(np.abs(lam - onset.lam)))
     tiny = STATIC_CROSSING * omega_ref
     cand = [b for b in range(len(lam)) if b != c and lam[b].imag > -tiny]
@@ -1373,7 +1418,7 @@ def flutter_search(
     omega_1 = float(math.sqrt(max(lam0[k], 0.0)))
     if not omega_1 > 0.0:
         raise AnalysisError("first elastic natural frequency is not positive")
-    sw = track(ae, q_grid, omega_1)
+    sw, samples = _tracked(ae, q_grid, omega_1)
     found = crossings(ae, sw, omega_1)
     onset = next((c for c in found if c.kind == "onset"), None)
     if onset is None:
@@ -1399,7 +1444,7 @@ def flutter_search(
     j = int(np.argmin(np.abs(roots.lam - onset.lam)))
     a = ae.displacement(roots.right[:, j], roots.lam[j], q_mode)
     omega_f = abs(onset.lam.imag)
-    co = coalescence(ae, sw, onset, omega_1, roots if q_mode == onset.q else None)
+    co = coalescence(ae, sw, onset, omega_1, roots if q_mode == onset.q else None, samples)
     return FlutterResult(
         q_flutter=onset.q,
         lambda_a=onset.q * lambda_a_per_q,
@@ -1423,6 +1468,11 @@ def flutter_search(
 #: Elastic modes kept by the modal reduction of the flutter matrices.
 FLUTTER_MODES = 32
 
+#: Order up to which ``modal_reduction`` computes all modes (LAPACK dsygvd) and keeps
+#: the first: measured (one BLAS thread, 32 modes) 0.70 against 1.21 ms for the subset
+#: solver dsygvx at order 80, 2.2 against 2.6 ms at 144; the subset is faster from ~170.
+FULL_REDUCTION_SOLVE = 160
+
 
 def modal_reduction(
     M: np.ndarray, Kc: np.ndarray, KA: np.ndarray, H: np.ndarray, free: bool, count: int
@@ -1439,7 +1489,11 @@ def modal_reduction(
     """
     k = 2 if free else 0
     n = M.shape[0] - k
-    _, phi = scipy.linalg.eigh(Kc[k:, k:], M[k:, k:], subset_by_index=[0, count - 1])
+    if n <= FULL_REDUCTION_SOLVE:
+        _, phi = scipy.linalg.eigh(Kc[k:, k:], M[k:, k:], check_finite=False)
+        phi = phi[:, :count]
+    else:
+        _, phi = scipy.linalg.eigh(Kc[k:, k:], M[k:, k:], subset_by_index=[0, count - 1])
     T = np.zeros((k + n, k + count))
     T[:k, :k] = np.eye(k)
     T[k:, k:] = phi
@@ -1498,7 +1552,7 @@ def truncation_confirmed(full: Aeroelastic, res: FlutterResult) -> bool:
         onset = next(c for c in res.crossings if c.kind == "onset")
         if not eigenvalue_near(full, q * (1.0 + TRUNCATION_RTOL), onset.lam).real > 0.0:
             return False
-        B, _ = scipy.linalg.matrix_balance(A, permute=False)
+        B, _ = _balance(A)
         bound = ROUNDOFF * np.linalg.norm(B, 1)
         if eigenvalue_near(full, q_lo, onset.lam).real > bound:
             return False

@@ -181,17 +181,25 @@ class _Block:
     """The integrals of a plan that land in one block S[rows, cols] of the stiffness.
 
     Each is a^T diag(v) b of two tensor products of the same dimensions
-    (p_a, p_b, q_a, q_b); ``UU`` stacks their xi tables U_a x U_b, (count, n_xi,
-    p_a p_b), and ``VV`` their eta tables V_a x V_b, (count n_eta, q_a q_b), so
-    that the block is two matrix products for any number of integrals.
+    (p_a, p_b, q_a, q_b), G[(i, j), (k, l)] = sum_y Va_k Vb_l sum_x v U_a,i U_b,j.
+    The block sums them in two matrix products, the first direction first
+    (``eta_first`` False: xi): ``first`` stacks each integral's table of that
+    direction (U_a x U_b, (count, n_xi, p_a p_b), or V_a x V_b, (count, n_eta,
+    q_a q_b)); the partial sums of the integrals that share their table of the
+    other direction are added (``runs``: (runs, count), 1 where integral k
+    belongs to run r) before the second product with ``second``, the distinct
+    tables of that direction stacked ((runs n_eta, q_a q_b), or (runs n_xi,
+    p_a p_b)). The direction is the one of fewer multiplications.
     """
 
     rows: slice
     cols: slice
     dims: tuple[int, int, int, int]
     integrals: np.ndarray
-    UU: np.ndarray
-    VV: np.ndarray
+    eta_first: bool
+    runs: np.ndarray
+    first: np.ndarray
+    second: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -232,6 +240,57 @@ class StiffnessPlan:
 def factored(space: TrialSpace) -> bool:
     """True when every strain term of ``space`` is a tensor product (sum factorisation applies)."""
     return all(isinstance(t.columns, Product) for v in space.strain_terms.values() for t in v)
+
+
+def _plan_block(
+    rows: slice,
+    cols: slice,
+    items: list[tuple[int, Product, Product]],
+    shape: tuple[int, int],
+    tables: dict[tuple[int, int, int], np.ndarray],
+) -> _Block:
+    """The ``_Block`` of the integrals ``items`` = (index, a, b), in the cheaper direction.
+
+    ``tables`` keeps the one-dimensional product tables of the plan by the identities
+    of their two factors (many integrals share them).
+    """
+    ny, nx = shape
+    pa, pb, qa, qb = dims = _dims(items[0][1], items[0][2])
+    by_u: dict[tuple[int, int], list] = {}
+    by_v: dict[tuple[int, int], list] = {}
+    for item in items:
+        by_u.setdefault((id(item[1].U), id(item[2].U)), []).append(item)
+        by_v.setdefault((id(item[1].V), id(item[2].V)), []).append(item)
+    count = len(items)
+    xi_cost = count * ny * nx * pa * pb + len(by_v) * ny * pa * pb * qa * qb
+    eta_cost = count * nx * ny * qa * qb + len(by_u) * nx * pa * pb * qa * qb
+    eta_first = eta_cost < xi_cost
+
+    def table(A: np.ndarray, B: np.ndarray, n: int, step: int) -> np.ndarray:
+        """Row-wise products A x B at every ``step``-th of the first n * step points."""
+        key = (id(A), id(B), step)  # the same array may be a U and a V
+        if key not in tables:
+            tables[key] = (A[: n * step : step, :, None] * B[: n * step : step, None, :]).reshape(
+                n, -1
+            )
+        return tables[key]
+
+    def xi(item: tuple[int, Product, Product]) -> np.ndarray:
+        return table(item[1].U, item[2].U, nx, 1)
+
+    def eta(item: tuple[int, Product, Product]) -> np.ndarray:
+        return table(item[1].V, item[2].V, ny, nx)
+
+    groups = list((by_u if eta_first else by_v).values())
+    one, other = (eta, xi) if eta_first else (xi, eta)
+    first = np.stack([one(item) for item in items])
+    second = np.concatenate([other(group[0]) for group in groups])
+    position = {id(item): k for k, item in enumerate(items)}
+    runs = np.zeros((len(groups), count))
+    for r, group in enumerate(groups):
+        runs[r, [position[id(item)] for item in group]] = 1.0
+    integrals = np.array([k for k, _, _ in items])
+    return _Block(rows, cols, dims, integrals, eta_first, runs, first, second)
 
 
 def stiffness_plan(space: TrialSpace, shape: tuple[int, int]) -> StiffnessPlan:
@@ -276,31 +335,36 @@ def stiffness_plan(space: TrialSpace, shape: tuple[int, int]) -> StiffnessPlan:
         if start_a > start_b:  # b^T diag(v) a = G^T lands in the transposed block
             ta, tb, start_a, start_b = tb, ta, start_b, start_a
         grouped.setdefault((start_a, start_b), []).append((k, ta.columns, tb.columns))
-    blocks = []
-    for (start_a, start_b), items in grouped.items():
-        a0, b0 = items[0][1], items[0][2]
-        UU, VV = zip(*(_product_tables(a, b, shape) for _, a, b in items), strict=True)
-        blocks.append(
-            _Block(
-                slice(start_a, start_a + a0.width),
-                slice(start_b, start_b + b0.width),
-                _dims(a0, b0),
-                np.array([k for k, _, _ in items]),
-                np.stack(UU),
-                np.concatenate(VV),
-            )
+    tables: dict[tuple[int, int, int], np.ndarray] = {}
+    blocks = tuple(
+        _plan_block(
+            slice(start_a, start_a + items[0][1].width),
+            slice(start_b, start_b + items[0][2].width),
+            items,
+            shape,
+            tables,
         )
-    plan = StiffnessPlan(tuple(feeds), tuple(blocks), len(pair_index), shape, space.size)
+        for (start_a, start_b), items in grouped.items()
+    )
+    plan = StiffnessPlan(tuple(feeds), blocks, len(pair_index), shape, space.size)
     space.memo[memo_key] = plan
     return plan
 
 
 def _block_integral(block: _Block, v: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """Sum over the integrals of ``block`` of a^T diag(v_k) b (real v: (count, points))."""
-    pa, pb, _, _ = block.dims
-    C = v[block.integrals].reshape(len(block.integrals), *shape)
-    A = np.matmul(C, block.UU).reshape(-1, pa * pb)  # (count n_eta, p_a p_b)
-    return _to_columns(A.T @ block.VV, block.dims)
+    pa, pb, qa, qb = block.dims
+    count = len(block.integrals)
+    C = v[block.integrals].reshape(count, *shape)
+    if block.eta_first:
+        partial = np.matmul(C.transpose(0, 2, 1), block.first)  # (count, n_xi, q_a q_b)
+        summed = (block.runs @ partial.reshape(count, -1)).reshape(-1, qa * qb)
+        G = block.second.T @ summed
+    else:
+        partial = np.matmul(C, block.first)  # (count, n_eta, p_a p_b)
+        summed = (block.runs @ partial.reshape(count, -1)).reshape(-1, pa * pb)
+        G = summed.T @ block.second
+    return _to_columns(G, block.dims)
 
 
 def _factored_stiffness(space: TrialSpace, pairs: list, shape: tuple[int, int]) -> np.ndarray:

@@ -341,16 +341,20 @@ def _polynomial_space(
 
 
 def _legendre_1d(count: int, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """P_0..P_{count-1} at 2u - 1 and their first and second u derivatives, (points, count)."""
-    t = 2.0 * u - 1.0
-    vals, d1, d2 = [], [], []
-    for k in range(count):
-        c = np.zeros(k + 1)
-        c[-1] = 1.0
-        vals.append(npleg.legval(t, c))
-        d1.append(2.0 * npleg.legval(t, npleg.legder(c)))
-        d2.append(4.0 * npleg.legval(t, npleg.legder(c, 2)))
-    return np.column_stack(vals), np.column_stack(d1), np.column_stack(d2)
+    """P_0..P_{count-1} at 2u - 1 and their first and second u derivatives, (points, count).
+
+    Evaluated at the distinct values of u only (a tensor rule repeats each
+    coordinate on every row or column) and all degrees in one call each of
+    ``legval`` / ``legder`` (the columns of the identity as coefficient vectors):
+    the same Clenshaw steps as one series per degree, the leading zero coefficients
+    adding exact zeros, so the same numbers to the bit.
+    """
+    t, where = np.unique(2.0 * u - 1.0, return_inverse=True)
+    unit = np.eye(count)
+    vals = npleg.legval(t, unit)
+    d1 = 2.0 * npleg.legval(t, npleg.legder(unit))
+    d2 = 4.0 * npleg.legval(t, npleg.legder(unit, 2))
+    return vals.T[where], d1.T[where], d2.T[where]
 
 
 def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:

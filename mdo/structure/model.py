@@ -74,24 +74,59 @@ def nominal_parameters(aircraft: Aircraft) -> np.ndarray:
     return np.concatenate(thick + [np.array(angles, dtype=float)])
 
 
+def _field_basis(
+    field: Any, derivative: bool, xi: np.ndarray, eta: np.ndarray, memo: dict | None
+) -> np.ndarray:
+    """``field.basis`` (or ``basis_dxi``) at (xi, eta), kept in ``memo`` when given.
+
+    ``memo`` belongs to the points (``TrialSpace.memo`` of the space built on them);
+    each entry keeps its field, so a new field is never served an old table.
+    """
+    if memo is None:
+        return field.basis_dxi(xi, eta) if derivative else field.basis(xi, eta)
+    key = ("thickness basis", id(field), derivative)
+    hit = memo.get(key)
+    if hit is None or hit[0] is not field:
+        hit = memo[key] = (field, _field_basis(field, derivative, xi, eta, None))
+    return hit[1]
+
+
 def layer_thicknesses(
-    aircraft: Aircraft, layout: ParameterLayout, p: Any, xi: np.ndarray, eta: np.ndarray
+    aircraft: Aircraft,
+    layout: ParameterLayout,
+    p: Any,
+    xi: np.ndarray,
+    eta: np.ndarray,
+    memo: dict | None = None,
 ) -> list[Any]:
-    """Each layer's thickness (one side of the midplane) at points (xi, eta) [length]."""
+    """Each layer's thickness (one side of the midplane) at points (xi, eta) [length].
+
+    ``memo`` (the ``TrialSpace.memo`` of a space on these points) keeps the
+    design-independent basis tables between calls.
+    """
     return [
-        bk.matvec(layer.field.basis(xi, eta), p[sl])
+        bk.matvec(_field_basis(layer.field, False, xi, eta, memo), p[sl])
         for layer, sl in zip(aircraft.layers, layout.thickness, strict=True)
     ]
 
 
 def half_thickness_slope(
-    aircraft: Aircraft, layout: ParameterLayout, p: Any, xi: np.ndarray, eta: np.ndarray
+    aircraft: Aircraft,
+    layout: ParameterLayout,
+    p: Any,
+    xi: np.ndarray,
+    eta: np.ndarray,
+    memo: dict | None = None,
 ) -> Any:
-    """dt_N/dx at fixed y, t_N = sum_j t_j the laminate half-thickness [1]."""
+    """dt_N/dx at fixed y, t_N = sum_j t_j the laminate half-thickness [1].
+
+    ``memo`` as in ``layer_thicknesses``.
+    """
     chord = aircraft.planform.chord(eta)
     slope: Any = 0.0
     for layer, sl in zip(aircraft.layers, layout.thickness, strict=True):
-        slope = slope + bk.matvec(layer.field.basis_dxi(xi, eta), p[sl]) / chord
+        basis = _field_basis(layer.field, True, xi, eta, memo)
+        slope = slope + bk.matvec(basis, p[sl]) / chord
     return slope
 
 
@@ -153,7 +188,7 @@ def structural_matrices(
         ``x_ref``: rigid-body reference point [length];
         ``x_cm``: system mass centre x_C [length].
     """
-    t = layer_thicknesses(aircraft, layout, p, quad.xi, quad.eta)
+    t = layer_thicknesses(aircraft, layout, p, quad.xi, quad.eta, space.memo)
     D, A, m = point_fields(aircraft, [p[i] for i in layout.angle], t)
     wing_mass, x_cm, x_ref = mass_properties(aircraft, quad, m)
     fus = aircraft.fuselage
@@ -182,7 +217,8 @@ def aeroelastic_matrices(
 ) -> dict[str, Any]:
     """``structural_matrices`` plus K_A / q and H / q (Eqs. 24-26), conformal with M."""
     out = structural_matrices(aircraft, quad, space, layout, p)
-    c_hat = piston_coefficient(flight, half_thickness_slope(aircraft, layout, p, quad.xi, quad.eta))
+    slope = half_thickness_slope(aircraft, layout, p, quad.xi, quad.eta, space.memo)
+    c_hat = piston_coefficient(flight, slope)
     free = aircraft.fuselage.boundary == "free"
     out["KA"], out["H"] = aerodynamic_matrices(
         space, quad.weight, quad.x, c_hat, out["x_ref"], free, quad.shape

@@ -1,0 +1,242 @@
+"""Properties of the numerical routines added for speed (issue 10): each against the
+direct computation it replaces or a closed form; no wall-clock assertions.
+
+* the stiffness blocks summed in either direction (``_plan_block``) equal the dense sums;
+* the thickness-basis tables kept on the space (``_field_basis``) are the field's own;
+* ``_balance`` is ``scipy.linalg.matrix_balance``;
+* ``Aeroelastic.rigid_roots`` are the roots of the rigid 2-DOF determinant, sqrt(q)-like,
+  and the aircraft's rigid roots to leading order in q;
+* the rigid prediction of the step control: the first step from q = 0 needs no halving
+  towards zero, and the onset is that of a sweep seeded densely near zero;
+* ``refine_crossing`` stops once Newton's step is below the tolerance;
+* conjugate branches are not refined twice, and a coalesced pair (equal frequencies) is
+  no frequency swap for the hidden-coalescence search;
+* ``_labels`` names the roots as the one-by-one rule.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg
+from conftest import PROBLEMS
+
+import mdo.aeroelastic.flutter as fl
+from mdo.aeroelastic.flutter import (
+    ZERO_ROOT,
+    Aeroelastic,
+    Roots,
+    Sweep,
+    _balance,
+    _conjugates,
+    _labels,
+    aeroelastic,
+    flutter_search,
+    grid,
+    refine_crossing,
+    solve_roots,
+)
+from mdo.problem import load_problem
+from mdo.structure.aircraft import lambda_a_per_q, omega_scale
+from mdo.structure.assembly import elastic_stiffness, stiffness_plan
+from mdo.structure.model import build_structural_model, layer_thicknesses, point_fields
+
+#: AN1 at its converged flutter level (tensor 8x10+edge).
+AN1_LEVEL = {"ritz.terms": 80}
+
+
+@pytest.fixture(scope="module")
+def an1_model():
+    """AN1 at 8x10+edge with its flight condition."""
+    job = load_problem(PROBLEMS / "an1.toml", AN1_LEVEL)
+    return job, build_structural_model(job.aircraft, job.flight)
+
+
+def test_stiffness_blocks_in_both_directions_equal_the_dense_sums(an1_model) -> None:
+    """The plan sums some blocks xi-first and some eta-first, each integral once, and the
+    stiffness equals the dense Gauss sums (real and complex coefficients)."""
+    job, model = an1_model
+    ac, quad, space, p = job.aircraft, model.quadrature, model.space, model.p0
+    plan = stiffness_plan(space, quad.shape)
+    assert {b.eta_first for b in plan.blocks} == {False, True}
+    assert all(np.array_equal(b.runs.sum(axis=0), np.ones(len(b.integrals))) for b in plan.blocks)
+    pc = p + 1e-3j * np.linspace(0.0, 1.0, p.size)
+    for params in (p, pc):
+        t = layer_thicknesses(ac, model.layout, params, quad.xi, quad.eta)
+        D, A, _ = point_fields(ac, [params[i] for i in model.layout.angle], t)
+        fast = elastic_stiffness(space, quad.weight, D, A, quad.shape)
+        dense = elastic_stiffness(space, quad.weight, D, A)
+        assert np.max(np.abs(fast - dense)) < 1e-12 * np.max(np.abs(dense))
+
+
+def test_thickness_tables_kept_on_the_space_are_the_fields_own(an1_model) -> None:
+    """``layer_thicknesses`` with the space's memo equals the direct evaluation, and a
+    new field object is not served the old table."""
+    job, model = an1_model
+    ac, quad, memo = job.aircraft, model.quadrature, model.space.memo
+    p = model.p0 * 1.1
+    direct = layer_thicknesses(ac, model.layout, p, quad.xi, quad.eta)
+    kept = layer_thicknesses(ac, model.layout, p, quad.xi, quad.eta, memo)
+    again = layer_thicknesses(ac, model.layout, p, quad.xi, quad.eta, memo)
+    for a, b, c in zip(direct, kept, again, strict=True):
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(b, c)
+    layer = ac.layers[0]
+    other = dataclasses.replace(layer, field=dataclasses.replace(layer.field))
+    changed = dataclasses.replace(ac, layers=(other, *ac.layers[1:]))
+    key = ("thickness basis", id(other.field), False)
+    layer_thicknesses(changed, model.layout, p, quad.xi, quad.eta, memo)
+    assert memo[key][0] is other.field
+
+
+def test_balance_is_scipy_matrix_balance() -> None:
+    A = np.random.default_rng(1).standard_normal((40, 40)) * np.logspace(-6, 6, 40)[:, None]
+    B, scale = _balance(A)
+    B_ref, (scale_ref, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    np.testing.assert_array_equal(B, B_ref)
+    np.testing.assert_array_equal(scale, scale_ref)
+
+
+def _rigid_determinant(ae: Aeroelastic, q: float, lam: complex) -> complex:
+    """det(lambda^2 M_rr + lambda (q/U) H_rr + q K_A,rr) / lambda (the plunge root removed)."""
+    T = lam**2 * ae.M[:2, :2] + lam * (q / ae.U) * ae.H[:2, :2] + q * ae.KA[:2, :2]
+    return np.linalg.det(T) / lam
+
+
+def test_rigid_roots_solve_the_rigid_determinant_and_leave_zero_like_sqrt_q(an1_model) -> None:
+    _, model = an1_model
+    ae = aeroelastic(model)
+    scale = np.linalg.norm(ae.M[:2, :2]) * np.linalg.norm(ae.KA[:2, :2])
+    for q in (1e-6, 1e-2, 10.0):
+        roots = ae.rigid_roots(q)
+        assert roots.shape == (2,) and roots[0].imag >= roots[1].imag
+        for lam in roots:
+            assert abs(_rigid_determinant(ae, q, lam)) < 1e-10 * scale * q * abs(lam)
+    ratio = np.abs(ae.rigid_roots(4e-6)) / np.abs(ae.rigid_roots(1e-6))
+    np.testing.assert_allclose(ratio, 2.0, rtol=1e-3)  # sqrt(q)
+
+
+def test_rigid_roots_are_the_aircraft_roots_to_leading_order(an1_model) -> None:
+    """The aircraft's two roots nearest zero approach the rigid ones as q -> 0 (relative
+    error O(q))."""
+    _, model = an1_model
+    ae = aeroelastic(model)
+    errors = []
+    for q in (1e-2, 1e-3):
+        lam = solve_roots(ae, q).lam
+        near = lam[np.argsort(np.abs(lam))[:2]]
+        rigid = ae.rigid_roots(q)
+        errors.append(max(np.min(np.abs(near - r)) / abs(r) for r in rigid))
+    assert errors[1] < 0.2 * errors[0] and errors[1] < 1e-3
+
+
+def test_first_step_from_zero_follows_the_rigid_prediction(an1_model) -> None:
+    """The rigid roots leave zero without halving towards q = 0 (AN1: the first sample is
+    at a quarter of the first grid step or above), and the onset is the one of a sweep
+    seeded densely near zero."""
+    job, model = an1_model
+    ae = aeroelastic(model)
+    scale, per_q = omega_scale(job.aircraft), lambda_a_per_q(job.aircraft)
+    q = grid(job.flight.q_max, job.flight.q_points)
+    res = flutter_search(ae, q, scale, per_q)
+    assert res.sweep.q[1] >= 0.25 * q[1]
+    dense = np.union1d(q, q[1] * np.logspace(-4, 0, 13))
+    ref = flutter_search(ae, dense, scale, per_q)
+    assert abs(res.q_flutter - ref.q_flutter) <= 1e-10 * ref.q_flutter
+    assert res.critical_mode == ref.critical_mode and res.mechanism == ref.mechanism
+    rigid = [b for b, name in enumerate(res.sweep.labels) if name == "rigid pitch"]
+    assert len(rigid) == 2 and np.all(np.abs(res.sweep.lam[1, rigid]) > ZERO_ROOT)
+
+
+def test_refinement_stops_once_newtons_step_is_below_the_tolerance(an1_model) -> None:
+    """A smooth crossing takes a few evaluations (no bisections after Newton converged),
+    and the root found is neutral."""
+    job, model = an1_model
+    ae = aeroelastic(model)
+    res = flutter_search(
+        ae, grid(job.flight.q_max, job.flight.q_points), 1.0, lambda_a_per_q(job.aircraft)
+    )
+    onset = next(c for c in res.crossings if c.kind == "onset")
+    k = int(np.searchsorted(res.sweep.q, onset.q))
+    sw, b = res.sweep, onset.branch
+    calls = []
+    original = fl.root_near
+
+    def counted(*args, **kwargs):
+        calls.append(args[1])
+        return original(*args, **kwargs)
+
+    fl.root_near = counted
+    try:
+        q_star, lam = refine_crossing(ae, sw.q[k - 1], sw.lam[k - 1, b], sw.q[k], sw.lam[k, b])
+    finally:
+        fl.root_near = original
+    assert len(calls) <= 8
+    assert abs(lam.real) < 1e-9 * abs(lam)
+    assert abs(q_star - onset.q) <= 1e-11 * onset.q
+
+
+def _sweep(lam: np.ndarray) -> Sweep:
+    n = lam.shape[0]
+    return Sweep(np.linspace(0.0, 1.0, n), lam, np.zeros_like(lam), ["x"] * lam.shape[1])
+
+
+def test_conjugate_branches_are_not_refined_twice() -> None:
+    """A lower-half-plane branch whose conjugate is a branch at both ends is dropped from
+    the candidates; one without a twin is kept."""
+    lam = np.array([[-1 + 5j, -1 - 5j, -2 - 3j], [1 + 5j, 1 - 5j, 2 - 3j]])
+    candidates = np.ones((1, 3), dtype=bool)
+    np.testing.assert_array_equal(_conjugates(_sweep(lam), candidates), [[True, False, True]])
+
+
+def test_coalesced_pair_is_no_frequency_swap() -> None:
+    """Two stable roots with equal frequencies at one end (a coalesced pair) do not start
+    a hidden-coalescence search; a genuine swap does."""
+    searched = []
+    original = fl._pair_damping
+
+    def recording(ae, qa, qb, pair):
+        searched.append((qa, qb))
+        return lambda q: -1.0
+
+    fl._pair_damping = recording
+    try:
+        coalesced = np.array([[-1 + 5.0j, -2 + 6.0j], [-1 + 5.5j, -3 + 5.5j]])
+        coalesced[1, 1] = complex(-3.0, np.nextafter(5.5, 6.0))  # round-off apart
+        fl._hidden_coalescences(None, _sweep(coalesced), 1.0, np.inf)
+        assert searched == []
+        swapped = np.array([[-1 + 5.0j, -2 + 6.0j], [-1 + 6.5j, -3 + 5.5j]])
+        fl._hidden_coalescences(None, _sweep(swapped), 1.0, np.inf)
+        assert searched == [(0.0, 1.0)]
+    finally:
+        fl._pair_damping = original
+
+
+def test_labels_name_each_root_by_its_nearest_distinct_frequency() -> None:
+    rng = np.random.default_rng(5)
+    freqs = np.round(rng.uniform(1.0, 50.0, 12), 3)
+    lam0 = np.concatenate([[0.0, 1e-12], 1j * freqs, -1j * freqs, 1j * freqs[:3] + 1e-10])
+    expected = []
+    distinct = sorted({round(abs(v.imag), 9) for v in lam0 if abs(v) >= ZERO_ROOT})
+    for v in lam0:
+        if abs(v) < ZERO_ROOT:
+            expected.append("rigid pitch")
+        else:
+            j = min(range(len(distinct)), key=lambda i: abs(distinct[i] - abs(v.imag)))
+            expected.append(f"elastic mode {j + 1}" + (" (-)" if v.imag < 0 else ""))
+    assert _labels(lam0, 1.0) == expected
+
+
+def test_roots_take_keeps_vectors_with_their_roots(an1_model) -> None:
+    """The sweep's stored samples (reused by ``branch_roots``) are the roots in its order."""
+    job, model = an1_model
+    ae = aeroelastic(model)
+    sw, samples = fl._tracked(ae, grid(job.flight.q_max, job.flight.q_points), 1.0)
+    assert len(samples) == len(sw.q) and all(isinstance(r, Roots) for r in samples)
+    for k in (1, len(sw.q) // 2, len(sw.q) - 1):
+        np.testing.assert_array_equal(samples[k].lam, sw.lam[k])
+        A = ae.state_matrix(sw.q[k])[0]
+        residual = A @ samples[k].right - samples[k].right * samples[k].lam
+        assert np.max(np.abs(residual)) < 1e-8 * np.linalg.norm(A, 1)
