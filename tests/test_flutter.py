@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -230,12 +231,43 @@ def test_statically_unstable_aircraft_diverges_from_zero_q() -> None:
 SHIPPED_FLUTTER = sorted(p.stem for p in PROBLEMS.glob("*.toml") if "[flight]" in p.read_text())
 
 
-@pytest.mark.parametrize("name", SHIPPED_FLUTTER)
-def test_first_onset_does_not_depend_on_the_range_searched(name: str) -> None:
+def _analysis_inputs(name: str) -> str:
+    """Everything ``analyse_flutter`` of the file's nominal design depends on, exactly:
+    the aircraft (all but its name) and the flight condition at the test's level, as a
+    repr with every float to round-trip precision."""
+    job = load_problem(PROBLEMS / f"{name}.toml", {"ritz.terms": 20})
+    with np.printoptions(threshold=sys.maxsize, precision=17):
+        return repr((dataclasses.replace(job.aircraft, name=""), job.flight))
+
+
+def _same_analysis_groups(names: list[str]) -> list[list[str]]:
+    """The shipped files grouped by identical analysis inputs: files that differ only in
+    their [design], [envelope], name or title (or1_tailoring, or1_min_weight and
+    or1_tailoring_large; or1 and or1_envelope; an1 and an1_tailoring) give bit for bit
+    the same flutter searches, so each group is searched once (the 1e8 sweep is most of
+    this test's time) and its other members are checked to be in it."""
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        groups.setdefault(_analysis_inputs(name), []).append(name)
+    return list(groups.values())
+
+
+FLUTTER_GROUPS = _same_analysis_groups(SHIPPED_FLUTTER)
+
+
+def test_every_shipped_flutter_problem_is_in_one_range_group() -> None:
+    assert sorted(n for g in FLUTTER_GROUPS for n in g) == SHIPPED_FLUTTER
+    for group in FLUTTER_GROUPS:  # recomputed here, so a changed file leaves its group
+        assert all(_analysis_inputs(n) == _analysis_inputs(group[0]) for n in group)
+
+
+@pytest.mark.parametrize("group", FLUTTER_GROUPS, ids=["+".join(g) for g in FLUTTER_GROUPS])
+def test_first_onset_does_not_depend_on_the_range_searched(group: list[str]) -> None:
     """Every shipped problem: the same q_flutter (1e-6) for q_max from 1.01 to 1e8 times
     q_flutter (the steps follow the roots, not the grid), and no instability reported
-    for a q_max far below it (the round-off floor), with a note where it is unresolvable."""
-    job = load_problem(PROBLEMS / f"{name}.toml", {"ritz.terms": 20})
+    for a q_max far below it (the round-off floor), with a note where it is unresolvable.
+    Files with identical analysis inputs (``FLUTTER_GROUPS``) are searched once."""
+    job = load_problem(PROBLEMS / f"{group[0]}.toml", {"ritz.terms": 20})
     model = build_structural_model(job.aircraft, job.flight)
     base = analyse_flutter(model)
     if base.q_flutter is None:

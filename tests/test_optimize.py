@@ -239,10 +239,18 @@ def test_frequency_separation_constraint_is_met_and_active() -> None:
     assert res.beta < 9.38  # the unconstrained optimum is 9.386
 
 
-def test_optimum_is_confirmed_on_the_next_finer_level() -> None:
-    """optimize_converged re-analyses the optimum one level finer and records the change."""
+@pytest.fixture(scope="module")
+def confirmed():
+    """OR1 tailoring at ``COARSE``, Ipopt quiet, through ``optimize_converged``: solved once
+    for the two tests below (the second used to repeat this very call as its first step)."""
     job = prepare(PROBLEMS / "or1_tailoring.toml", {**COARSE, "design.ipopt.print_level": 0})
     model, res = optimize_converged(job.model, job.space, job.spec)
+    return job, model, res
+
+
+def test_optimum_is_confirmed_on_the_next_finer_level(confirmed) -> None:
+    """optimize_converged re-analyses the optimum one level finer and records the change."""
+    job, model, res = confirmed
     assert res.status == "converged", res.reason
     check = res.finer
     assert check is not None and check.ok and check.level != res.level
@@ -256,11 +264,10 @@ def test_optimum_is_confirmed_on_the_next_finer_level() -> None:
     assert check.change <= COARSE["ritz.tolerance"]
 
 
-def test_optimum_that_moves_on_the_finer_level_is_refined_or_failed() -> None:
+def test_optimum_that_moves_on_the_finer_level_is_refined_or_failed(confirmed) -> None:
     """A tolerance below the coarse optimum's change moves the run to a finer level."""
     over = {**COARSE, "design.ipopt.print_level": 0}
-    job = prepare(PROBLEMS / "or1_tailoring.toml", over)
-    _, first = optimize_converged(job.model, job.space, job.spec)
+    _, _, first = confirmed
     tol = max(0.5 * first.finer.change, 1e-3)
     job = prepare(PROBLEMS / "or1_tailoring.toml", {**over, "ritz.tolerance": tol})
     model, res = optimize_converged(job.model, job.space, job.spec)
