@@ -180,9 +180,8 @@ class Aeroelastic:
         """
         m = self.M.shape[0]
         if self.free:
-            F0, F1 = self._state
             Q = self._deflation
-            b = (Q.T @ (F0 + q * F1) @ Q)[0, 1:]
+            b = self._climb_row(q)
             alpha = (b @ y) / lam if abs(lam) > 0 else 0.0
             z = Q @ np.concatenate([[alpha], y])
             nd = m - 1
@@ -194,6 +193,13 @@ class Aeroelastic:
         else:
             r = np.concatenate([[0.0], z[:nd]]) if self.free else z[:nd]
         return r
+
+    def _climb_row(self, q: float) -> np.ndarray:
+        """c = (Q^T F(q) Q)[0, 1:]: how the deflated states drive the climb coordinate
+        (an eigenvector's climb component is c y / lambda)."""
+        F0, F1 = self._state
+        Q = self._deflation
+        return (Q.T @ (F0 + q * F1) @ Q)[0, 1:]
 
     def derivative_vectors(
         self, y: np.ndarray, u: np.ndarray, lam: complex, q: float
@@ -215,9 +221,8 @@ class Aeroelastic:
         """
         m = self.M.shape[0]
         if self.free:
-            F0, F1 = self._state
             Q = self._deflation
-            c = (Q.T @ (F0 + q * F1) @ Q)[0, 1:]
+            c = self._climb_row(q)
             z = Q[:, 1:] @ y
             w = Q[:, 1:] @ u
             nd = m - 1

@@ -320,10 +320,14 @@ def root_design_gradients(
     c_m, c_h = np.array([v.coefficients(r.lam) for v, r in zip(vecs, roots, strict=True)]).T
     left = np.column_stack([v.left.conj() for v in vecs])
     right = np.column_stack([v.right for v in vecs])
-    mass, damping = (np.column_stack(c) for c in zip(*(v.vectors() for v in vecs), strict=True))
     coef = -np.column_stack([c_m, np.ones_like(c_m), q + 0j, c_h * q / U]) / den[:, None]
     sens = Sensitivity(model, tab or tables(model), space.p(x), mats["K"])
-    d_x = sens.gradient(sens.weights(left, right, coef, mass, damping), space)
+    if all(v.mass is None for v in vecs):  # one right vector per root (the usual case)
+        w = sens.weights(left, right, coef)
+    else:
+        mass, damping = (np.column_stack(c) for c in zip(*(v.vectors() for v in vecs), strict=True))
+        w = sens.weights(left, right, coef, mass, damping)
+    d_x = sens.gradient(w, space)
     d_q = [v.dq(KA, H, U, r.lam) for v, r in zip(vecs, roots, strict=True)]
     return d_x, np.real(d_q)
 

@@ -26,7 +26,7 @@ import scipy
 from mdo import __version__
 from mdo.aeroelastic.flutter import analyse_flutter
 from mdo.files import write_atomic
-from mdo.optimization.optimize import requirements, verification_q_max
+from mdo.optimization.optimize import verify_conditions
 from mdo.refinement import elastic_frequencies
 from mdo.run import prepare, solve
 from mdo.structure.model import StructuralModel
@@ -124,13 +124,15 @@ def reanalyse(path: Path, ref: dict[str, Any]) -> dict[str, Any]:
             "q_flutter": analyse_flutter(job.model, p, q_top).q_flutter,
             "frequencies_hz": freqs,
         }
-    at = {}  # every Mach number of envelope_margin; q_flutter the critical one's
-    for label, model, q_req in requirements(job.model, job.spec):
-        q = analyse_flutter(model, p, verification_q_max(model, q_req)).q_flutter
-        at[label] = (q, math.inf if q is None else q / q_req)
-    critical = min(at.values(), key=lambda v: v[1])[0]
-    conditions = {k: q for k, (q, _) in at.items()}
-    return {"q_flutter": critical, "conditions": conditions, "frequencies_hz": freqs}
+    # every Mach number of envelope_margin, as the verification searches them; q_flutter
+    # the critical one's
+    _, _, critical, checks = verify_conditions(job.model, job.spec, p, True, "")
+    conditions = {c.label: None if c.flutter is None else c.flutter.q_flutter for c in checks}
+    return {
+        "q_flutter": None if critical is None else critical.q_flutter,
+        "conditions": conditions,
+        "frequencies_hz": freqs,
+    }
 
 
 def _relative(name: str, quantity: str, a: float | None, b: float | None, tol: float) -> Difference:
