@@ -521,7 +521,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     model, res = solve(job)
     job = dataclasses.replace(job, model=model)
     out_dir = _output_dir(args, ac.name, claim=False)
-    s = write_results(job, res, out_dir)
+    s = write_results(job, res, out_dir, plots=not args.no_plots)
     print(report(s), end="")
     print(f"  results: {out_dir}")
     if res.status != "converged":
@@ -724,6 +724,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("file", help="problem file (TOML) with [flight] and [design] sections")
     r.add_argument("--terms", type=terms_argument, help=TERMS_HELP)
     r.add_argument("--out", help="output folder (default results/NAME)")
+    r.add_argument("--no-plots", action="store_true", help="skip the plots")
     r.set_defaults(func=cmd_run)
     a = sub.add_parser("allocate", help="where the next unit of weight raises flutter q most")
     a.add_argument("file", help="problem file with [flight] and [design] sections")

@@ -364,40 +364,49 @@ def report(s: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_results(job: Job, res: OptimizationResult, out_dir: Path) -> dict[str, Any]:
-    """Write summary.json, report.txt and the plots into ``out_dir``, swapped in whole
-    (``files.replace_folder``: locked, never over a folder mdo did not write)."""
+def write_results(
+    job: Job, res: OptimizationResult, out_dir: Path, plots: bool = True
+) -> dict[str, Any]:
+    """Write summary.json, report.txt and (``plots``) the plots into ``out_dir``, swapped in
+    whole (``files.replace_folder``: locked, never over a folder mdo did not write)."""
     s = summary(job, res)
     with replace_folder(out_dir) as tmp:
-        x_ref = job.model.evaluate()["x_ref"]
-        name = job.model.aircraft.name
-        plot_flutter(job.model, res.baseline, x_ref, tmp / "baseline", f"{name} baseline")
-        # a failed run's last design is a candidate, never written as an optimum
-        converged = res.status == "converged"
-        final = "optimum" if converged else "candidate"
-        title = name if converged else f"{name} (failed, not an optimum):"
-        if res.optimum is not None:
-            x_opt_ref = job.model.evaluate(job.space.p(res.x))["x_ref"]
-            plot_flutter(job.model, res.optimum, x_opt_ref, tmp / final, f"{title} {final}")
-        layers = job.thickness_layers
-        if layers:
-            plot_thickness_maps(
-                job.model,
-                job.space.p(res.x0),
-                job.space.p(res.x),
-                layers,
-                tmp / "thickness.png",
-                title,
-            )
-        plot_history(res.history, tmp / "history.png", name)
-        if res.envelope:
-            env, units = job.problem.envelope, job.model.aircraft.units
-            plot_envelope(f"{title} {final}", env, units, res.envelope, tmp / "envelope.png")
+        if plots:
+            _plot_results(job, res, tmp)
         s["plots"] = sorted(str(out_dir / p.relative_to(tmp)) for p in tmp.rglob("*.png"))
         (tmp / "summary.json").write_text(json.dumps(jsonable(s), indent=2), encoding="utf-8")
         (tmp / "report.txt").write_text(report(s), encoding="utf-8")
         _carry_over(out_dir, tmp)
     return s
+
+
+def _plot_results(job: Job, res: OptimizationResult, folder: Path) -> None:
+    """The flutter plots of the start and the optimum (or the failed run's candidate), the
+    thickness maps, the iteration history and the envelope into ``folder``."""
+    x_ref = job.model.evaluate()["x_ref"]
+    name = job.model.aircraft.name
+    plot_flutter(job.model, res.baseline, x_ref, folder / "baseline", f"{name} baseline")
+    # a failed run's last design is a candidate, never written as an optimum
+    converged = res.status == "converged"
+    final = "optimum" if converged else "candidate"
+    title = name if converged else f"{name} (failed, not an optimum):"
+    if res.optimum is not None:
+        x_opt_ref = job.model.evaluate(job.space.p(res.x))["x_ref"]
+        plot_flutter(job.model, res.optimum, x_opt_ref, folder / final, f"{title} {final}")
+    layers = job.thickness_layers
+    if layers:
+        plot_thickness_maps(
+            job.model,
+            job.space.p(res.x0),
+            job.space.p(res.x),
+            layers,
+            folder / "thickness.png",
+            title,
+        )
+    plot_history(res.history, folder / "history.png", name)
+    if res.envelope:
+        env, units = job.problem.envelope, job.model.aircraft.units
+        plot_envelope(f"{title} {final}", env, units, res.envelope, folder / "envelope.png")
 
 
 def _carry_over(old_dir: Path, new_dir: Path) -> None:

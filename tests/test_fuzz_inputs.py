@@ -198,7 +198,6 @@ EXTREME = [
     ("shear_correction", 1e-300),
     ("shear_correction", 1e-20),
     ("flight.lambda_a_max", 1e-12),
-    ("flight.lambda_a_max", 1e15),
     ("flight.mach", 1e6),
     ("materials.GE.E1", 1e29),
     ("materials.GE.weight_density", 1e-25),
@@ -215,13 +214,15 @@ COMMANDS = [
     ["convergence"],
     ["allocate", "--json"],
     ["check", "--meshes", "6,8,10", "--json"],
-    ["run"],
+    ["run", "--no-plots"],
 ]
 
 
-#: Extremes whose flutter sweeps run to the solve limit (MAX_SOLVES, ~10 s a sweep):
-#: checked in ``mdo flutter`` only, to keep the suite short.
+#: Extremes whose flutter sweeps run to the solve limit (MAX_SOLVES, ~10 s a sweep) or
+#: over nine decades of q (lambda_a_max = 1e15: about 2000 solves, ~3 s a sweep): checked
+#: in ``mdo flutter`` only, to keep the suite short.
 SLOW_EXTREME = [
+    ("flight.lambda_a_max", 1e15),
     ("layers.0.thickness", {"root_le": 1e4, "root_te": 1e4, "tip_le": 1e4}),
     ("flight.speed_of_sound", 1e-20),
 ]
@@ -259,3 +260,6 @@ def test_extreme_values_end_in_one_line_in_every_command(path, value, tmp_path, 
         assert code in (0, 2, 3, 4), (cmd, captured.err)
         assert "Traceback" not in captured.err + captured.out, (cmd, captured.err)
         assert len(errors) == (code != 0), (cmd, captured.err)
+        if cmd[0] == "run" and code in (0, 4):  # --no-plots: the summary, and no plot
+            written = {p.name for p in (tmp_path / "out_run").rglob("*")}
+            assert "summary.json" in written and not any(n.endswith(".png") for n in written)

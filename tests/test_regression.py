@@ -108,14 +108,13 @@ def test_interrupted_write_keeps_the_previous_results(tmp_path, monkeypatch) -> 
     job = prepare(PROBLEMS / "or1_min_weight.toml", {"design.ipopt.print_level": 0, **COARSE})
     res = optimize(job.model, job.space, job.spec)
     out = tmp_path / "OR1_min_weight"
-    write_results(job, res, out)
-    before = json.loads((out / "summary.json").read_text())
+    write_results(job, res, out, plots=False)  # the plots only come in the interrupted write
 
     def crash(*args, **kwargs):
         raise KeyboardInterrupt
 
     (out / "tradeoff.csv").write_text("kept\n")  # another command's output survives a run
-    write_results(job, res, out)
+    write_results(job, res, out, plots=False)
     assert (out / "tradeoff.csv").read_text() == "kept\n"
     before = json.loads((out / "summary.json").read_text())
     monkeypatch.setattr(run_module, "plot_history", crash)

@@ -118,6 +118,8 @@ def test_impossible_requirement_exits_4_and_is_recorded_as_failed(tmp_path: Path
     assert s["flutter_after"]["q_flutter"] < 0.25 * s["q_required"]
     assert "finer_level" not in s["discretisation"]
     assert s["error_estimate"]["q_flutter"] is None
+    # its last design is plotted as a candidate, never as an optimum
+    assert {Path(f).parent.name for f in s["plots"]} == {"baseline", "candidate", out.name}
     text = (out / "report.txt").read_text(encoding="utf-8")
     assert text.splitlines()[0] == (
         "OR1_min_weight: min-weight -> FAILED (Ipopt returned Infeasible_Problem_Detected)"

@@ -556,15 +556,30 @@ class DesignDamping:
         self.model, self.space, self.spec, self.derivatives = model, space, spec, derivatives
         self._tables = tables(model)
         self.evaluations = 0
+        self._last: tuple[bytes, dict[str, np.ndarray], np.ndarray, list[Root]] | None = None
+
+    def _roots(
+        self, x: np.ndarray, beta: float
+    ) -> tuple[dict[str, np.ndarray], np.ndarray, list[Root]]:
+        """The matrices, g and the constrained roots at (x, beta), kept for the last point.
+
+        Ipopt (and the SCP) ask for the Jacobian at the point whose values they
+        have just taken: the roots of that evaluation are reused, not recomputed.
+        """
+        key = np.append(x, beta).tobytes()
+        if self._last is None or self._last[0] != key:
+            self.evaluations += 1
+            mats = self.model.evaluate(self.space.p(x))
+            M, Kc, KA, H = (mats[k] for k in ("M", "Kc", "KA", "H"))
+            self._last = (key, mats, *least_damped(self.spec, M, Kc, KA, H, beta))
+        return self._last[1:]
 
     def values(
         self, x: np.ndarray, beta: float, jacobian: bool
     ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
         """g at (x, beta) and, with ``jacobian``, (dg/dx, dg/dbeta)."""
-        self.evaluations += 1
-        mats = self.model.evaluate(self.space.p(x))
+        mats, g, roots = self._roots(x, beta)
         M, Kc, KA, H = (mats[k] for k in ("M", "Kc", "KA", "H"))
-        g, roots = least_damped(self.spec, M, Kc, KA, H, beta)
         if not jacobian:
             return g, None, None
         w = self.spec.omega_ref
