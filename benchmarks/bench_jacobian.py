@@ -8,9 +8,14 @@ one BLAS thread, the best of ``REPEAT`` runs of:
 * one flutter analysis of the start design (``analyse_flutter``);
 * the damping values alone (``DesignDamping.values(..., jacobian=False)``:
   the 10 levels' eigenvalues);
-* the values with the adjoint Jacobian (what the optimizer calls);
+* the values with the adjoint Jacobian at a new point;
+* the adjoint Jacobian at the point whose values were just taken (what Ipopt
+  asks for each iteration: ``DesignDamping`` reuses that point's roots);
 * the values with the complex-step Jacobian (the tests' reference:
   every matrix differentiated in every design direction);
+
+Every timed call is at a point the previous call did not see (the design nudged by
+1e-12 relative, alternately), so no call reuses another's roots unless it says so.
 
 and the peak memory each Jacobian call allocates (``tracemalloc``, in a
 separate run: tracing slows the allocations down). The goal of the issue:
@@ -21,6 +26,7 @@ Run: python benchmarks/bench_jacobian.py
 
 from __future__ import annotations
 
+import itertools
 import time
 import tracemalloc
 from collections.abc import Callable
@@ -77,15 +83,26 @@ def measure(name: str, overrides: dict) -> dict[str, float | int | str]:
     adjoint = DesignDamping(model, space, spec)
     reference = DesignDamping(model, space, spec, "complex-step")
     adjoint.values(x, beta, True)  # warm the caches (trial-space tables)
+    points = itertools.cycle([x * (1.0 + 1e-12), x])
+
+    def after_values() -> float:
+        """Time of the Jacobian call that follows the values at the same new point [s]."""
+        xn = next(points)
+        adjoint.values(xn, beta, False)
+        t0 = time.perf_counter()
+        adjoint.values(xn, beta, True)
+        return time.perf_counter() - t0
+
     return {
         "variables": space.size,
         "level": model.aircraft.ritz.label,
         "flutter": best_time(lambda: analyse_flutter(model, space.p(x))),
-        "values": best_time(lambda: adjoint.values(x, beta, False)),
-        "adjoint": best_time(lambda: adjoint.values(x, beta, True)),
-        "complex": best_time(lambda: reference.values(x, beta, True)),
-        "mem_adjoint": peak_mb(lambda: adjoint.values(x, beta, True)),
-        "mem_complex": peak_mb(lambda: reference.values(x, beta, True)),
+        "values": best_time(lambda: adjoint.values(next(points), beta, False)),
+        "adjoint": best_time(lambda: adjoint.values(next(points), beta, True)),
+        "after_values": min(after_values() for _ in range(REPEAT)),
+        "complex": best_time(lambda: reference.values(next(points), beta, True)),
+        "mem_adjoint": peak_mb(lambda: adjoint.values(next(points), beta, True)),
+        "mem_complex": peak_mb(lambda: reference.values(next(points), beta, True)),
     }
 
 
@@ -97,16 +114,17 @@ def main() -> None:
             rows.append(measure(name, overrides))
     print(f"level: {rows[0]['level']}; times are the best of {REPEAT} runs, one BLAS thread")
     print(
-        "| variables | flutter analysis | damping values | adjoint Jacobian | / flutter |"
-        " / values | complex-step Jacobian | / flutter | peak memory adjoint |"
-        " peak memory complex step |"
+        "| variables | flutter analysis | damping values | values + adjoint Jacobian |"
+        " / flutter | / values | Jacobian after the values | / flutter |"
+        " complex-step Jacobian | / flutter | peak memory adjoint | peak memory complex step |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
             f"| {r['variables']} | {r['flutter']:.3f} s | {r['values']:.3f} s |"
             f" {r['adjoint']:.3f} s | {r['adjoint'] / r['flutter']:.2f} |"
-            f" {r['adjoint'] / r['values']:.2f} | {r['complex']:.3f} s |"
+            f" {r['adjoint'] / r['values']:.2f} | {r['after_values']:.3f} s |"
+            f" {r['after_values'] / r['flutter']:.2f} | {r['complex']:.3f} s |"
             f" {r['complex'] / r['flutter']:.1f} | {r['mem_adjoint']:.0f} MB |"
             f" {r['mem_complex']:.0f} MB |"
         )
