@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
-from filelock import FileLock, Timeout
 
 #: File that marks a folder as written by mdo.
 MARKER = ".mdo-results"
@@ -119,6 +118,8 @@ def stale_temporaries(folder: Path) -> list[Path]:
 @contextmanager
 def results_lock(folder: Path) -> Iterator[None]:
     """Hold the lock of ``folder`` (``.NAME.lock`` beside it) while writing it."""
+    from filelock import FileLock, Timeout  # only writers need it (40 ms of asyncio at import)
+
     folder.parent.mkdir(parents=True, exist_ok=True)
     lock = FileLock(str(folder.parent / f".{folder.name}.lock"), timeout=LOCK_TIMEOUT)
     try:
