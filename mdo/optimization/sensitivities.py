@@ -25,13 +25,14 @@ have the same adjoint (``DesignFrequencies``).
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from mdo.aeroelastic.flutter import Aeroelastic
+from mdo.aeroelastic.flutter import FLUTTER_MODES, Aeroelastic, modal_reduction
+from mdo.aeroelastic.quadratic import Quadratic
 from mdo.optimization.adjoint import Sensitivity, Tables, tables
 from mdo.optimization.design import DesignSpace
 from mdo.structure.model import StructuralModel
@@ -84,11 +85,28 @@ class Root:
         Dynamic pressure of its level [force/length^2].
     s : float
         The level's fraction of beta.
+    vectors : RootVectors or None
+        The vectors of its derivative when the root came with them (the refinement of
+        ``least_damped``); None: ``root_vectors`` computes them.
     """
 
     lam: complex
     q: float
     s: float
+    vectors: RootVectors | None = field(default=None, compare=False, repr=False)
+
+
+#: Roots refined on the full matrices per level beyond the K kept (``least_damped``): the
+#: K kept are the least damped of the refined ones, so that the reduced model's order
+#: only has to be right up to a guard of two places.
+GUARD = 2
+
+#: A reduced root closer to zero than this fraction of omega_ref, a refined root farther
+#: than FAR_FROM_GUESS from its guess, or two refined roots within SAME_ROOT of each other
+#: (relative) send their level to all eigenvalues.
+NEAR_ZERO = 1e-2
+FAR_FROM_GUESS = 1e-2
+SAME_ROOT = 1e-8
 
 
 def least_damped(
@@ -98,6 +116,7 @@ def least_damped(
     KA: np.ndarray,
     H: np.ndarray,
     beta: float,
+    reduce: bool = True,
 ) -> tuple[np.ndarray, list[Root]]:
     """g (levels x K, flattened level by level) and the root of each entry.
 
@@ -106,26 +125,91 @@ def least_damped(
     carry nearly the same aerodynamic damping, and letting them into the set
     would constrain modes far above any flutter mechanism (with eigenvalue
     derivatives that lose their accuracy at |lambda| ~ 10^3 omega_ref).
+
+    With ``reduce`` (and more wing functions than ``FLUTTER_MODES``) the candidates
+    come from the modal reduction the flutter search uses, and the K + GUARD least
+    damped of them are refined to roots of the full matrices by residual inverse
+    iteration (``mdo.aeroelastic.quadratic``: one factorisation of order m each, against
+    all eigenvalues of the state matrix of order 2m), with their derivative vectors.
+    The values are those of the full matrices; only the choice of the roots comes
+    from the reduction. A level where a refinement fails, lands on another root's
+    value or starts next to zero is solved for all eigenvalues of the full state
+    matrix, as is every level without ``reduce``.
     """
     ae = Aeroelastic(M, Kc, KA, H, spec.airspeed, spec.free)
+    reduced = _reduced(ae) if reduce else None
     K = spec.modes
     g = np.empty(len(spec.levels) * K)
     roots: list[Root] = []
     for k, s in enumerate(spec.levels):
         q = s * beta
-        A, _ = ae.state_matrix(q)
-        if not np.all(np.isfinite(A)):
-            raise AnalysisError(f"state matrix not finite at q = {q:g}")
-        lam = scipy.linalg.eigvals(A, check_finite=False)
-        lam = lam[lam.imag >= -1e-12 * np.abs(lam).max()]
-        lam = lam[np.argsort(np.abs(lam))[: CANDIDATES_PER_MODE * K]]
-        meas = lam.real / spec.omega_ref
-        order = np.argsort(-meas)[:K]
-        if len(order) < K:
-            raise AnalysisError(f"only {len(order)} roots for {K} damping constraints")
+        chosen = None if reduced is None else _refined_level(spec, ae, reduced, q)
+        if chosen is None:
+            chosen = _full_level(spec, ae, q)
+        if len(chosen) < K:
+            raise AnalysisError(f"only {len(chosen)} roots for {K} damping constraints")
+        meas = np.array([lam.real for lam, _ in chosen]) / spec.omega_ref
+        order = np.argsort(-meas, kind="stable")[:K]
         g[k * K : (k + 1) * K] = meas[order]
-        roots += [Root(complex(lam[j]), q, s) for j in order]
+        roots += [Root(complex(chosen[j][0]), q, s, chosen[j][1]) for j in order]
     return g, roots
+
+
+def _reduced(ae: Aeroelastic) -> Aeroelastic | None:
+    """The modal reduction of ``flutter.aeroelastic`` (None when there is nothing to reduce)."""
+    k = 2 if ae.free else 0
+    if ae.M.shape[0] - k <= FLUTTER_MODES:
+        return None
+    T, mats = modal_reduction(ae.M, ae.Kc, ae.KA, ae.H, ae.free, FLUTTER_MODES)
+    return Aeroelastic(*mats, ae.U, ae.free, T)
+
+
+def _candidates(lam: np.ndarray, count: int) -> np.ndarray:
+    """Indices of the ``count`` roots of smallest modulus, one of each conjugate pair."""
+    upper = np.flatnonzero(lam.imag >= -1e-12 * np.abs(lam).max())
+    return upper[np.argsort(np.abs(lam[upper]), kind="stable")[:count]]
+
+
+def _full_level(spec: DampingSpec, ae: Aeroelastic, q: float) -> list[tuple[complex, None]]:
+    """The candidate roots at q from all eigenvalues of the full state matrix."""
+    A, _ = ae.state_matrix(q)
+    if not np.all(np.isfinite(A)):
+        raise AnalysisError(f"state matrix not finite at q = {q:g}")
+    lam = scipy.linalg.eigvals(A, check_finite=False)
+    return [(complex(lam[j]), None) for j in _candidates(lam, CANDIDATES_PER_MODE * spec.modes)]
+
+
+def _refined_level(
+    spec: DampingSpec, ae: Aeroelastic, reduced: Aeroelastic, q: float
+) -> list[tuple[complex, RootVectors]] | None:
+    """The K + GUARD least-damped candidates of the reduction at q refined on the full
+    matrices, or None when the level needs all eigenvalues (``least_damped``)."""
+    A, _ = reduced.state_matrix(q)
+    if not np.all(np.isfinite(A)):
+        return None
+    lam, vec = scipy.linalg.eig(A, check_finite=False)
+    cand = _candidates(lam, CANDIDATES_PER_MODE * spec.modes)
+    picked = cand[np.argsort(-lam[cand].real, kind="stable")[: spec.modes + GUARD]]
+    if np.any(np.abs(lam[picked]) <= NEAR_ZERO * spec.omega_ref):
+        return None
+    C = (q / ae.U) * ae.H
+    T = Quadratic(ae.M, C, ae.Kc + q * ae.KA)
+    out: list[tuple[complex, RootVectors]] = []
+    for j in picked:
+        start = reduced.expand(reduced.displacement(vec[:, j], lam[j], q))
+        got = T.refine(lam[j], start)
+        if got is None or abs(got.lam - lam[j]) > FAR_FROM_GUESS * abs(lam[j]):
+            return None
+        a, b = got.right, got.left
+        if ae.free and np.linalg.norm(a[1:]) < PLUNGE_DOMINATED * abs(a[0]):
+            return None  # the null vector lost the mode (``root_vectors``)
+        den = complex(b.conj() @ ((2.0 * got.lam * ae.M + C) @ a))
+        out.append((got.lam, RootVectors(a, b, den)))
+    found = np.array([lam for lam, _ in out])
+    gaps = np.abs(found[:, None] - found[None, :]) + np.diag(np.full(len(found), np.inf))
+    if np.any(gaps <= SAME_ROOT * np.abs(found)[:, None]):
+        return None  # two guesses on one root
+    return out
 
 
 def damping_values(
@@ -314,7 +398,7 @@ def root_design_gradients(
     """
     M, Kc, KA, H = (mats[k] for k in ("M", "Kc", "KA", "H"))
     U = model.flight.airspeed
-    vecs = [root_vectors(M, Kc, KA, H, U, r.q, r.lam) for r in roots]
+    vecs = [r.vectors or root_vectors(M, Kc, KA, H, U, r.q, r.lam) for r in roots]
     q = np.array([r.q for r in roots])
     den = np.array([v.den for v in vecs])
     c_m, c_h = np.array([v.coefficients(r.lam) for v, r in zip(vecs, roots, strict=True)]).T
