@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_problem_errors import toml_dumps
 
+import mdo.aeroelastic.flutter as flutter
 from mdo.cli import main
 
 BASE = tomllib.loads((PROBLEMS / "or1_tailoring.toml").read_text())
@@ -218,9 +219,11 @@ COMMANDS = [
 ]
 
 
-#: Extremes whose flutter sweeps run to the solve limit (MAX_SOLVES, ~10 s a sweep) or
-#: over nine decades of q (lambda_a_max = 1e15: about 2000 solves, ~3 s a sweep): checked
-#: in ``mdo flutter`` only, to keep the suite short.
+#: Extremes whose flutter sweeps run to the solve limit (MAX_SOLVES: the first two, which
+#: end with exit 3 "did not resolve the roots"; the test lowers the limit tenfold, the
+#: same path at a tenth of the cost) or over nine decades of q (lambda_a_max = 1e15:
+#: about 2000 solves, ~3 s a sweep): checked in ``mdo flutter`` only, to keep the suite
+#: short.
 SLOW_EXTREME = [
     ("flight.lambda_a_max", 1e15),
     ("layers.0.thickness", {"root_le": 1e4, "root_te": 1e4, "tip_le": 1e4}),
@@ -229,7 +232,10 @@ SLOW_EXTREME = [
 
 
 @pytest.mark.parametrize(("path", "value"), SLOW_EXTREME, ids=[p for p, _ in SLOW_EXTREME])
-def test_slow_extreme_values_end_in_one_line(path, value, tmp_path, capsys) -> None:
+def test_slow_extreme_values_end_in_one_line(path, value, tmp_path, capsys, monkeypatch) -> None:
+    at_limit = path != "flight.lambda_a_max"  # the two that end at the solve limit
+    if at_limit:
+        monkeypatch.setattr(flutter, "MAX_SOLVES", flutter.MAX_SOLVES // 10)
     data = copy.deepcopy(BASE)
     data["ritz"] = {"terms": 20, "tolerance": 0.05}
     parent, key = _node(data, path)
@@ -239,8 +245,10 @@ def test_slow_extreme_values_end_in_one_line(path, value, tmp_path, capsys) -> N
     code = main(["flutter", str(problem), "--no-plots", "--json"])
     captured = capsys.readouterr()
     errors = [x for x in captured.err.splitlines() if x.startswith("error:")]
-    assert code in (0, 3) and "Traceback" not in captured.err + captured.out, captured.err
+    assert code == (3 if at_limit else 0), captured.err
+    assert "Traceback" not in captured.err + captured.out, captured.err
     assert len(errors) == (code != 0), captured.err
+    assert not at_limit or "did not resolve the roots" in errors[0]
 
 
 @pytest.mark.parametrize(("path", "value"), EXTREME, ids=[f"{p}={v}" for p, v in EXTREME])
