@@ -148,7 +148,7 @@ def least_damped(
             chosen = _full_level(spec, ae, q)
         if len(chosen) < K:
             raise AnalysisError(f"only {len(chosen)} roots for {K} damping constraints")
-        meas = np.array([lam.real for lam, _ in chosen]) / spec.omega_ref
+        meas = np.array([root.real for root, _ in chosen]) / spec.omega_ref
         order = np.argsort(-meas, kind="stable")[:K]
         g[k * K : (k + 1) * K] = meas[order]
         roots += [Root(complex(chosen[j][0]), q, s, chosen[j][1]) for j in order]
@@ -205,7 +205,7 @@ def _refined_level(
             return None  # the null vector lost the mode (``root_vectors``)
         den = complex(b.conj() @ ((2.0 * got.lam * ae.M + C) @ a))
         out.append((got.lam, RootVectors(a, b, den)))
-    found = np.array([lam for lam, _ in out])
+    found = np.array([root for root, _ in out])
     gaps = np.abs(found[:, None] - found[None, :]) + np.diag(np.full(len(found), np.inf))
     if np.any(gaps <= SAME_ROOT * np.abs(found)[:, None]):
         return None  # two guesses on one root
