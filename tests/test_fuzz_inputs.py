@@ -10,6 +10,7 @@ field, write no results and print no traceback.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import tomllib
 
@@ -20,6 +21,7 @@ from hypothesis import strategies as st
 from test_problem_errors import toml_dumps
 
 import mdo.aeroelastic.flutter as flutter
+import mdo.studies.fecheck as fecheck
 from mdo.cli import main
 
 BASE = tomllib.loads((PROBLEMS / "or1_tailoring.toml").read_text())
@@ -252,7 +254,14 @@ def test_slow_extreme_values_end_in_one_line(path, value, tmp_path, capsys, monk
 
 
 @pytest.mark.parametrize(("path", "value"), EXTREME, ids=[f"{p}={v}" for p, v in EXTREME])
-def test_extreme_values_end_in_one_line_in_every_command(path, value, tmp_path, capsys) -> None:
+def test_extreme_values_end_in_one_line_in_every_command(
+    path, value, tmp_path, capsys, monkeypatch
+) -> None:
+    # mdo check's FE sweep on 20 points, not 200 (the same code path; 1.7 of the 2 s a
+    # command took were its 600 eigen-solutions)
+    monkeypatch.setattr(
+        fecheck, "flutter_onset", functools.partial(fecheck.flutter_onset, points=20)
+    )
     data = copy.deepcopy(BASE)
     data["ritz"] = {"terms": 20, "tolerance": 0.05}
     data["design"]["ipopt"] = {"max_iter": 3}
