@@ -108,16 +108,19 @@ def test_interrupted_write_keeps_the_previous_results(tmp_path, monkeypatch) -> 
     job = prepare(PROBLEMS / "or1_min_weight.toml", {"design.ipopt.print_level": 0, **COARSE})
     res = optimize(job.model, job.space, job.spec)
     out = tmp_path / "OR1_min_weight"
-    write_results(job, res, out, plots=False)  # the plots only come in the interrupted write
+    write_results(job, res, out, plots=False)  # the interrupted write crashes in its plots
 
-    def crash(*args, **kwargs):
+    def crash(model, res, x_ref, folder, title):  # noqa: ANN001, ANN202
+        """A plot half written, then Ctrl-C (the real plots take seconds)."""
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "vg_vf.png").write_bytes(b"\x89PNG half")
         raise KeyboardInterrupt
 
     (out / "tradeoff.csv").write_text("kept\n")  # another command's output survives a run
     write_results(job, res, out, plots=False)
     assert (out / "tradeoff.csv").read_text() == "kept\n"
     before = json.loads((out / "summary.json").read_text())
-    monkeypatch.setattr(run_module, "plot_history", crash)
+    monkeypatch.setattr(run_module, "plot_flutter", crash)
     with pytest.raises(KeyboardInterrupt):
         write_results(job, res, out)
     assert json.loads((out / "summary.json").read_text()) == before
