@@ -102,8 +102,9 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path) -> None:
     """SIGINT during a long command: exit 130, one line of mdo's, no traceback.
 
     The command is the main job, ``mdo run`` on the shipped OR1 tailoring problem
-    (tens of seconds: optimization, verification, finer level); a flutter sweep to a
-    huge q, used before, now ends within the 4 s wait."""
+    (about 8 s: optimization, verification, finer level, plots); the signal comes 0.5 s
+    after its first line (the problem is loaded and the optimization starts), not after
+    a fixed wait the command could outlast on a faster machine."""
     problem = PROBLEMS / "or1_tailoring.toml"
     proc = subprocess.Popen(
         [sys.executable, "-m", "mdo.cli", "run", str(problem), "--out", str(tmp_path / "out")],
@@ -113,7 +114,9 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path) -> None:
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )
-    time.sleep(4.0)
+    first = proc.stdout.readline()
+    assert first.startswith("OR1_tailoring: max-flutter"), first
+    time.sleep(0.5)
     # a SIGINT that lands inside CasADi's C++ solve can be lost (seen once: the run then
     # completed with exit 0), so it is repeated, as a user presses Ctrl-C again
     for _ in range(60):
