@@ -121,6 +121,9 @@ def test_scp_and_ipopt_reach_the_same_optimum(job) -> None:
     # measured 9.7e-9 (9.38138281 against 9.38138290 at this level)
     assert scp.optimum.q_flutter == pytest.approx(ipopt.optimum.q_flutter, rel=1e-7)
     assert scp.weight <= job.spec.weight_budget * (1 + 1e-7)
+    # the same constraints and bounds reported active (the SCP reported none before)
+    assert "weight budget" in scp.active and any(a.startswith("damping[") for a in scp.active)
+    assert scp.active == ipopt.active
 
 
 def test_infeasible_start_is_projected_and_reported(job) -> None:

@@ -735,10 +735,11 @@ def _optimize_scp(
     model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start
 ) -> OptimizationResult:
     """The same problem with sequential convex programming (``mdo.optimization.convex.scp``)."""
+    dspec = damping_spec(model, spec, start.baseline.omega_1)
     res = scp(
         model,
         space,
-        damping_spec(model, spec, start.baseline.omega_1),
+        dspec,
         spec.bound(),
         start.w_vec,
         spec.objective,
@@ -751,6 +752,8 @@ def _optimize_scp(
     status, reason, optimum = verify(
         model, spec, p_opt, res.beta, res.ok, f"SCP stopped: {res.message}"
     )
+    weight = float(start.w_vec @ p_opt)
+    g = DesignDamping(model, space, dspec).values(res.x, res.beta, False)[0]
     return start.result(
         spec,
         status=status,
@@ -759,7 +762,8 @@ def _optimize_scp(
         iterations=res.iterations,
         x=res.x,
         beta=res.beta,
-        weight=float(start.w_vec @ p_opt),
+        weight=weight,
+        active=_active(space, spec, res.x, np.append(g, weight / start.weight0), start.weight0),
         optimum=optimum,
         history=res.history,
         evaluations=res.evaluations,
