@@ -22,6 +22,10 @@ PROBLEMS = ROOT / "problems"
 #: optimizer's mechanics (the shipped files' own level is run by the regression test).
 COARSE = {"ritz.terms": 20, "ritz.tolerance": 0.05}
 
+#: AN1 at its converged flutter level (tensor 8x10+edge): state order 66 reduced, 162
+#: unreduced (the speed tests).
+AN1_LEVEL = {"ritz.terms": 80}
+
 
 def isotropic(E: float = 1.0e7, nu: float = 0.3, rho: float = 1.0) -> Material:
     """Isotropic material with G = E / (2 (1 + nu))."""

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 import scipy.optimize
-from conftest import PROBLEMS
+from conftest import AN1_LEVEL, PROBLEMS
 
 from mdo.aeroelastic.flutter import (
     ROUNDOFF,
@@ -36,9 +36,6 @@ from mdo.aeroelastic.flutter import (
 from mdo.problem import load_problem
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import build_structural_model
-
-#: AN1 at its converged level (tensor 8x10+edge): state order 66 reduced, 162 unreduced.
-AN1_LEVEL = {"ritz.terms": 80}
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,7 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.linalg
-from conftest import PROBLEMS
+from conftest import AN1_LEVEL, PROBLEMS
 
 import mdo.aeroelastic.flutter as fl
 from mdo.aeroelastic.flutter import (
@@ -42,9 +42,6 @@ from mdo.problem import load_problem
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.assembly import elastic_stiffness, stiffness_plan
 from mdo.structure.model import build_structural_model, layer_thicknesses, point_fields
-
-#: AN1 at its converged flutter level (tensor 8x10+edge).
-AN1_LEVEL = {"ritz.terms": 80}
 
 
 @pytest.fixture(scope="module")
