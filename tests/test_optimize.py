@@ -87,10 +87,11 @@ def test_damping_constraint_gradient_through_the_graph(job) -> None:
     v = ca.vertcat(*(ca.vec(mats[k]) for k in ("M", "Kc", "KA", "H")), 0.9 * base.q_flutter)
     g = cb(v)
     f = ca.Function("g", [x], [g, ca.jacobian(g, x)])
+    values = ca.Function("g_only", [x], [g])  # the differences need no Jacobian
     x0 = space.x0
     g0, J = (np.asarray(a) for a in f(x0))
     for d in _directions(space):
-        fd = _richardson_along(lambda x: np.asarray(f(x)[0]).ravel(), x0, d, 2e-4)
+        fd = _richardson_along(lambda x: np.asarray(values(x)).ravel(), x0, d, 2e-4)
         np.testing.assert_allclose(J @ d, fd, rtol=2e-5, atol=1e-6 * np.abs(fd).max())
 
 
