@@ -13,14 +13,24 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
-from conftest import PROBLEMS
+from conftest import AN1_LEVEL, PROBLEMS
 
+import mdo.aeroelastic.flutter as flutter
 import mdo.optimization.sensitivities as sens
-from mdo.aeroelastic.flutter import FLUTTER_MODES, analyse_flutter
+from mdo.aeroelastic.flutter import (
+    FLUTTER_MODES,
+    INVERSE_ITERATION_FROM,
+    OSCILLATORY,
+    aeroelastic,
+    analyse_flutter,
+    eigenvalue_near,
+)
 from mdo.aeroelastic.quadratic import Quadratic
 from mdo.optimization.optimize import damping_spec
 from mdo.optimization.sensitivities import DesignDamping, least_damped
+from mdo.problem import load_problem
 from mdo.run import prepare
+from mdo.structure.model import build_structural_model
 
 
 def _random_quadratic(m: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -145,3 +155,21 @@ def test_adjoint_from_the_refined_vectors_equals_the_complex_step() -> None:
     np.testing.assert_array_equal(g, g_ref)
     assert np.abs(Jx - Jx_ref).max() <= 1e-8 * np.abs(Jx_ref).max()
     assert np.abs(Jb - Jb_ref).max() <= 1e-8 * np.abs(Jb_ref).max()
+
+
+def test_eigenvalue_near_refines_oscillatory_guesses_on_t(monkeypatch) -> None:
+    """AN1 unreduced (state order 162), at 0.9 and 1.1 of its flutter q: the root nearest
+    a guess 1e-4 off, for the ten lowest oscillatory roots, is the nearest of all the
+    eigenvalues (1e-12), and comes from T(lambda) (no state-matrix factorisation)."""
+    job = load_problem(PROBLEMS / "an1.toml", AN1_LEVEL)
+    model = build_structural_model(job.aircraft, job.flight)
+    full = aeroelastic(model, None, None)
+    assert full.size >= INVERSE_ITERATION_FROM
+    q_f = analyse_flutter(model).q_flutter
+    monkeypatch.setattr(flutter, "inverse_iteration", lambda *a: pytest.fail("state path"))
+    for q in (0.9 * q_f, 1.1 * q_f):
+        lam = scipy.linalg.eigvals(full.state_matrix(q)[0])
+        upper = lam[lam.imag > OSCILLATORY * np.abs(lam)]
+        for root in upper[np.argsort(np.abs(upper))[:10]]:
+            got = eigenvalue_near(full, q, root * (1.0 + 1e-4))
+            assert got == pytest.approx(root, rel=1e-12)

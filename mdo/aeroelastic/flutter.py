@@ -24,6 +24,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from mdo.aeroelastic.quadratic import Quadratic
 from mdo.files import json_number
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import StructuralModel
@@ -469,15 +470,28 @@ def root_near(
     return complex(roots.lam[j]), complex(roots.dlam_dq[j]), None
 
 
+#: A guess counts as oscillatory (``eigenvalue_near`` may refine it on T(lambda)) when its
+#: imaginary part is at least this fraction of its modulus.
+OSCILLATORY = 1e-2
+
+
 def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
     """The root at q closest to ``guess`` (eigenvalues only: the cheap refinement path).
 
-    Large state matrices (order >= INVERSE_ITERATION_FROM) first try
-    ``inverse_iteration``; otherwise, and when it does not converge, all eigenvalues.
+    Large state matrices (order >= INVERSE_ITERATION_FROM) first refine an oscillatory
+    guess on T(lambda) itself (``quadratic.Quadratic.refine``: one factorisation of
+    order m instead of the state matrix's 2m; the climb root at zero and a static
+    root near it are left to the state matrix), then try ``inverse_iteration``;
+    otherwise, and when neither converges, all eigenvalues.
     """
     A, _ = ae.state_matrix(q)
     _check(A, q)
     if A.shape[0] >= INVERSE_ITERATION_FROM:
+        if abs(complex(guess).imag) >= OSCILLATORY * abs(guess):
+            T = Quadratic(ae.M, (q / ae.U) * ae.H, ae.Kc + q * ae.KA)
+            got = T.refine(guess, _seeded_start(ae.M.shape[0]))
+            if got is not None and abs(got.lam - guess) <= OSCILLATORY * abs(guess):
+                return got.lam
         lam_near = inverse_iteration(A, guess)
         if lam_near is not None:
             return lam_near
