@@ -27,14 +27,19 @@ from scipy.linalg.lapack import zgetrf, zgetrs
 #: Steps of either iteration before ``Quadratic.refine`` gives up.
 MAX_STEPS = 16
 
-#: Both iterations run until a step no longer shrinks below half the one before (the
-#: rounding floor; the left vector is only as accurate as the root it is computed at) or
-#: vanishes; the result counts only if the last shrinking step was below its tolerance:
+#: Both iterations run until a step is below SETTLED or no longer shrinks below half the
+#: one before (the rounding floor; the left vector is only as accurate as the root it is
+#: computed at); in the second case the result counts only if the last shrinking step was
+#: below its tolerance:
 #: STEP_TOL of |lambda| for the root, LEFT_TOL for the part of the left step across the
 #: unit left vector (measured on the high wing modes of OR1 and IS1, sigma 1e-8 ... 3e-5
 #: off: the root settles at 2e-16 ... 3e-15 in 3 to 6 steps, the left vector at 3e-14).
 STEP_TOL = 1e-10
 LEFT_TOL = 1e-10
+
+#: A step this small (relative for the root, absolute for the unit left vector) ends an
+#: iteration without waiting for the rounding floor.
+SETTLED = 1e-13
 
 #: Steps at the start of either iteration that need not shrink (the first ones from a
 #: rough vector can grow).
@@ -130,8 +135,9 @@ class Quadratic:
 
 def _settled(moved: float, last: float, tol: float) -> bool | None:
     """None while the steps still shrink (``moved`` < last / 2); then whether they
-    settled below ``tol``."""
-    if moved <= 4.0 * np.finfo(float).eps:
+    settled below ``tol``. A step below ``SETTLED`` ends it at once: the next would be
+    smaller by the convergence rate."""
+    if moved <= SETTLED:
         return True
     if moved >= 0.5 * last:
         return last <= tol
