@@ -471,8 +471,10 @@ def root_near(
 
 
 #: A guess counts as oscillatory (``eigenvalue_near`` may refine it on T(lambda)) when its
-#: imaginary part is at least this fraction of its modulus.
+#: imaginary part is at least this fraction of its modulus; the root found there counts
+#: when it lies within NEAR_GUESS of the guess (relative), else the state matrix decides.
 OSCILLATORY = 1e-2
+NEAR_GUESS = 1e-2
 
 
 def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
@@ -490,7 +492,7 @@ def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
         if abs(complex(guess).imag) >= OSCILLATORY * abs(guess):
             T = Quadratic(ae.M, (q / ae.U) * ae.H, ae.Kc + q * ae.KA)
             got = T.refine(guess, _seeded_start(ae.M.shape[0]))
-            if got is not None and abs(got.lam - guess) <= OSCILLATORY * abs(guess):
+            if got is not None and abs(got.lam - guess) <= NEAR_GUESS * abs(guess):
                 return got.lam
         lam_near = inverse_iteration(A, guess)
         if lam_near is not None:
