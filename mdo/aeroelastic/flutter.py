@@ -159,6 +159,10 @@ class Aeroelastic:
         lam = np.delete(lam, np.argmin(np.abs(lam)))
         return lam[np.lexsort((-lam.real, -lam.imag))]
 
+    def quadratic(self, q: float) -> Quadratic:
+        """T(lambda) = lambda^2 M + lambda (q/U) H + K_c + q K_A at dynamic pressure q."""
+        return Quadratic(self.M, (q / self.U) * self.H, self.Kc + q * self.KA)
+
     def state_matrix(self, q: float) -> tuple[np.ndarray, np.ndarray]:
         """Deflated state matrix A(q) and dA/dq (A is affine in q)."""
         A0, A1 = self._affine
@@ -490,8 +494,7 @@ def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
     _check(A, q)
     if A.shape[0] >= INVERSE_ITERATION_FROM:
         if abs(complex(guess).imag) >= OSCILLATORY * abs(guess):
-            T = Quadratic(ae.M, (q / ae.U) * ae.H, ae.Kc + q * ae.KA)
-            got = T.refine(guess, _seeded_start(ae.M.shape[0]))
+            got = ae.quadratic(q).refine(guess, _seeded_start(ae.M.shape[0]))
             if got is not None and abs(got.lam - guess) <= NEAR_GUESS * abs(guess):
                 return got.lam
         lam_near = inverse_iteration(A, guess)
@@ -1521,6 +1524,15 @@ def modal_reduction(
     return T, tuple(T.T @ X @ T for X in (M, Kc, KA, H))
 
 
+def reduction(ae: Aeroelastic, modes: int) -> Aeroelastic | None:
+    """``ae`` reduced to ``modes`` root-clamped wing modes (``modal_reduction``), or None
+    when it has no more wing functions than that."""
+    if ae.M.shape[0] - (2 if ae.free else 0) <= modes:
+        return None
+    T, mats = modal_reduction(ae.M, ae.Kc, ae.KA, ae.H, ae.free, modes)
+    return Aeroelastic(*mats, ae.U, ae.free, T)
+
+
 def aeroelastic(
     model: StructuralModel, p: np.ndarray | None = None, modes: int | None = FLUTTER_MODES
 ) -> Aeroelastic:
@@ -1542,10 +1554,8 @@ def _flutter_matrices(model: StructuralModel, p: np.ndarray | None) -> dict[str,
 def _aeroelastic_of(model: StructuralModel, mats: dict[str, Any], modes: int | None) -> Aeroelastic:
     """``aeroelastic`` from the evaluated matrices ``mats`` of the model."""
     M, Kc, KA, H = (mats[k] for k in ("M", "Kc", "KA", "H"))
-    if modes is not None and model.space.n_w > modes:
-        T, (M, Kc, KA, H) = modal_reduction(M, Kc, KA, H, model.free, modes)
-        return Aeroelastic(M, Kc, KA, H, model.flight.airspeed, model.free, T)
-    return Aeroelastic(M, Kc, KA, H, model.flight.airspeed, model.free)
+    full = Aeroelastic(M, Kc, KA, H, model.flight.airspeed, model.free)
+    return (None if modes is None else reduction(full, modes)) or full
 
 
 #: Relative band around a reduced model's onset in which the full model must cross.

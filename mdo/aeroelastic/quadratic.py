@@ -109,9 +109,7 @@ class Quadratic:
     def _left(self, lu: np.ndarray, piv: np.ndarray, lam: complex) -> np.ndarray | None:
         """Unit left null vector b of T(lam) (b^H T(lam) = 0) with the factors of T(sigma):
         one inverse-iteration step with T(sigma)^H, then residual steps at lam."""
-        n = self.M.shape[0]
-        b = np.cos(np.arange(1, n + 1)) + 1j * np.sin(np.arange(1, n + 1) ** 2)
-        b = zgetrs(lu, piv, b, trans=2)[0]
+        b = zgetrs(lu, piv, start_vector(self.M.shape[0]), trans=2)[0]
         c = lam.conjugate()
         last = np.inf
         for step in range(MAX_STEPS):
@@ -131,6 +129,12 @@ class Quadratic:
                 return b / np.linalg.norm(b)
             b, last = b - d, moved if step >= FREE_STEPS else np.inf
         return None
+
+
+def start_vector(n: int) -> np.ndarray:
+    """A fixed complex start vector of inverse iteration, of order n (no zero entries)."""
+    k = np.arange(1, n + 1)
+    return np.cos(k) + 1j * np.sin(k**2)
 
 
 def _settled(moved: float, last: float, tol: float) -> bool | None:

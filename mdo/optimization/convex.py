@@ -273,10 +273,12 @@ def _bfgs(B: np.ndarray, s: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 @dataclass
 class SCPResult:
-    """Outcome of ``scp`` (same meaning as the Ipopt result fields)."""
+    """Outcome of ``scp`` (same meaning as the Ipopt result fields; ``g``: the damping
+    measures at (x, beta), as the NLP's constraints)."""
 
     x: np.ndarray
     beta: float
+    g: np.ndarray
     ok: bool
     message: str
     iterations: int
@@ -375,4 +377,4 @@ def scp(
             ok = hist["inf_pr"][-1] < FEASIBLE
             break
     beta = b * q_ref if maxflut else q_ref
-    return SCPResult(x, beta, ok, msg, iterations, dm.evaluations, hist, times)
+    return SCPResult(x, beta, g, ok, msg, iterations, dm.evaluations, hist, times)

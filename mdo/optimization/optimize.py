@@ -735,11 +735,10 @@ def _optimize_scp(
     model: StructuralModel, space: DesignSpace, spec: OptimizationSpec, start: _Start
 ) -> OptimizationResult:
     """The same problem with sequential convex programming (``mdo.optimization.convex.scp``)."""
-    dspec = damping_spec(model, spec, start.baseline.omega_1)
     res = scp(
         model,
         space,
-        dspec,
+        damping_spec(model, spec, start.baseline.omega_1),
         spec.bound(),
         start.w_vec,
         spec.objective,
@@ -753,7 +752,6 @@ def _optimize_scp(
         model, spec, p_opt, res.beta, res.ok, f"SCP stopped: {res.message}"
     )
     weight = float(start.w_vec @ p_opt)
-    g = DesignDamping(model, space, dspec).values(res.x, res.beta, False)[0]
     return start.result(
         spec,
         status=status,
@@ -763,7 +761,7 @@ def _optimize_scp(
         x=res.x,
         beta=res.beta,
         weight=weight,
-        active=_active(space, spec, res.x, np.append(g, weight / start.weight0), start.weight0),
+        active=_active(space, spec, res.x, np.append(res.g, weight / start.weight0), start.weight0),
         optimum=optimum,
         history=res.history,
         evaluations=res.evaluations,

@@ -31,8 +31,8 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from mdo.aeroelastic.flutter import FLUTTER_MODES, Aeroelastic, modal_reduction
-from mdo.aeroelastic.quadratic import Quadratic
+from mdo.aeroelastic.flutter import FLUTTER_MODES, Aeroelastic, reduction
+from mdo.aeroelastic.quadratic import start_vector
 from mdo.optimization.adjoint import Sensitivity, Tables, tables
 from mdo.optimization.design import DesignSpace
 from mdo.structure.model import StructuralModel
@@ -137,7 +137,7 @@ def least_damped(
     matrix, as is every level without ``reduce``.
     """
     ae = Aeroelastic(M, Kc, KA, H, spec.airspeed, spec.free)
-    reduced = _reduced(ae) if reduce else None
+    reduced = reduction(ae, FLUTTER_MODES) if reduce else None
     K = spec.modes
     g = np.empty(len(spec.levels) * K)
     roots: list[Root] = []
@@ -153,15 +153,6 @@ def least_damped(
         g[k * K : (k + 1) * K] = meas[order]
         roots += [Root(complex(chosen[j][0]), q, s, chosen[j][1]) for j in order]
     return g, roots
-
-
-def _reduced(ae: Aeroelastic) -> Aeroelastic | None:
-    """The modal reduction of ``flutter.aeroelastic`` (None when there is nothing to reduce)."""
-    k = 2 if ae.free else 0
-    if ae.M.shape[0] - k <= FLUTTER_MODES:
-        return None
-    T, mats = modal_reduction(ae.M, ae.Kc, ae.KA, ae.H, ae.free, FLUTTER_MODES)
-    return Aeroelastic(*mats, ae.U, ae.free, T)
 
 
 def _candidates(lam: np.ndarray, count: int) -> np.ndarray:
@@ -192,19 +183,17 @@ def _refined_level(
     picked = cand[np.argsort(-lam[cand].real, kind="stable")[: spec.modes + GUARD]]
     if np.any(np.abs(lam[picked]) <= NEAR_ZERO * spec.omega_ref):
         return None
-    C = (q / ae.U) * ae.H
-    T = Quadratic(ae.M, C, ae.Kc + q * ae.KA)
+    T = ae.quadratic(q)
     out: list[tuple[complex, RootVectors]] = []
     for j in picked:
         start = reduced.expand(reduced.displacement(vec[:, j], lam[j], q))
         got = T.refine(lam[j], start)
         if got is None or abs(got.lam - lam[j]) > FAR_FROM_GUESS * abs(lam[j]):
             return None
-        a, b = got.right, got.left
-        if ae.free and np.linalg.norm(a[1:]) < PLUNGE_DOMINATED * abs(a[0]):
+        vectors = _null_root_vectors(got.right, got.left, got.lam, T.M, T.C, ae.free)
+        if vectors is None:
             return None  # the null vector lost the mode (``root_vectors``)
-        den = complex(b.conj() @ ((2.0 * got.lam * ae.M + C) @ a))
-        out.append((got.lam, RootVectors(a, b, den)))
+        out.append((got.lam, vectors))
     found = np.array([root for root, _ in out])
     gaps = np.abs(found[:, None] - found[None, :]) + np.diag(np.full(len(found), np.inf))
     if np.any(gaps <= SAME_ROOT * np.abs(found)[:, None]):
@@ -237,8 +226,7 @@ def null_vectors(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     the exact null vectors of a matrix within rounding of T); the SVD only when
     T is exactly singular in floating point.
     """
-    n = T.shape[0]
-    start = np.cos(np.arange(1, n + 1)) + 1j * np.sin(np.arange(1, n + 1) ** 2)
+    start = start_vector(T.shape[0])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
         lu = scipy.linalg.lu_factor(T, check_finite=False)
@@ -303,6 +291,16 @@ class RootVectors:
 PLUNGE_DOMINATED = 1e-3
 
 
+def _null_root_vectors(
+    a: np.ndarray, b: np.ndarray, lam: complex, M: np.ndarray, C: np.ndarray, free: bool
+) -> RootVectors | None:
+    """The ``RootVectors`` of null vectors a, b of T(lam) (T' = 2 lam M + C), or None when
+    a free aircraft's a is plunge-dominated (``PLUNGE_DOMINATED``, ``root_vectors``)."""
+    if free and np.linalg.norm(a[1:]) < PLUNGE_DOMINATED * abs(a[0]):
+        return None
+    return RootVectors(a, b, complex(b.conj() @ ((2.0 * lam * M + C) @ a)))
+
+
 def root_vectors(
     M: np.ndarray,
     Kc: np.ndarray,
@@ -328,8 +326,9 @@ def root_vectors(
     T = lam * lam * M + lam * (q / U) * H + Kc + q * KA
     a, b = null_vectors(T)
     ignorable = not Kc[:, 0].any() and not KA[:, 0].any()  # free aircraft: w_R ignorable
-    if not ignorable or np.linalg.norm(a[1:]) >= PLUNGE_DOMINATED * abs(a[0]):
-        return RootVectors(a, b, complex(b.conj() @ ((2.0 * lam * M + (q / U) * H) @ a)))
+    vectors = _null_root_vectors(a, b, lam, M, (q / U) * H, ignorable)
+    if vectors is not None:
+        return vectors
     ae = Aeroelastic(M, Kc, KA, H, U, True)
     A, _ = ae.state_matrix(q)
     roots, left, right = scipy.linalg.eig(A, left=True, right=True, check_finite=False)
