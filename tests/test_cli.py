@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 
 import pytest
 from conftest import PROBLEMS
@@ -125,3 +127,27 @@ def test_sweep_on_a_local_dask_cluster_equals_the_serial_sweep(capsys, tmp_path)
     assert main([*base, "--out", str(tmp_path / "dask"), "--workers", "2"]) == 0
     dask_rows = json.loads(capsys.readouterr().out)["rows"]
     assert dask_rows == serial
+
+
+#: Modules a plain analysis command never needs: the optimizer's convex solvers, the
+#: plots, the distributed studies, and SciPy's optimizers (whose import alone takes a
+#: quarter of a second: the branch assignment of the flutter search solves its
+#: unambiguous steps without them).
+HEAVY = ("cvxpy", "matplotlib", "dask", "tqdm", "scipy.optimize")
+
+STARTUP_PROBE = """
+import contextlib, io, json, sys
+import mdo.cli
+with contextlib.redirect_stdout(io.StringIO()):
+    status = mdo.cli.main([sys.argv[1], sys.argv[2], "--json", "--no-plots"])
+print(json.dumps([status, [m for m in sys.argv[3:] if m in sys.modules]]))
+"""
+
+
+@pytest.mark.parametrize("command", ["modes", "flutter"])
+def test_analysis_commands_load_no_optional_heavy_module(command: str) -> None:
+    """What keeps ``mdo modes|flutter --json --no-plots`` quick to start (issue 13 item 3;
+    the time itself is measured by benchmarks/bench_startup.py)."""
+    argv = [sys.executable, "-c", STARTUP_PROBE, command, str(PROBLEMS / "or1.toml"), *HEAVY]
+    done = subprocess.run(argv, capture_output=True, text=True, check=True)
+    assert json.loads(done.stdout) == [0, []]

@@ -16,6 +16,7 @@ from mdo.aeroelastic.flutter import (
     Aeroelastic,
     aeroelastic,
     analyse_flutter,
+    assignment,
     flutter_search,
     grid,
     track,
@@ -282,3 +283,20 @@ def test_first_onset_does_not_depend_on_the_range_searched(group: list[str]) -> 
         assert res.q_flutter is None and not res.crossings
     assert analyse_flutter(model, q_max=1e-9).notes  # far below what the model resolves
     assert not analyse_flutter(model, q_max=1.01 * qf).notes
+
+
+def test_assignment_is_the_minimum_cost_assignment() -> None:
+    """``assignment`` against SciPy's, on costs with and without conflicting rows."""
+    rng = np.random.default_rng(7)
+    conflicts = 0
+    for n in (1, 2, 5, 12, 40):
+        for clear in (True, False):  # each row's cheapest column a different one, or random
+            cost = rng.random((n, n)) - (10.0 * np.eye(n) if clear else 0.0)
+            cost = cost[:, rng.permutation(n)]
+            rows, cols = scipy.optimize.linear_sum_assignment(cost)
+            mine = assignment(cost)
+            conflicts += np.unique(np.argmin(cost, axis=1)).size < n
+            assert sorted(mine) == list(range(n))
+            best = cost[rows, cols].sum()
+            assert cost[np.arange(n), mine].sum() == pytest.approx(best, rel=1e-14)
+    assert conflicts >= 3  # the fallback ran

@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-import scipy.optimize
 
 from mdo.aeroelastic.quadratic import Quadratic
 from mdo.files import json_number
@@ -597,8 +596,27 @@ def _assign(
     if leaving is not None:
         shape[leaving] = 0.0
     cost = shape + np.abs(pred[:, None] - new.lam[None, :]) / scale
+    cols = assignment(cost)
+    return cols, float(cost[np.arange(cols.size), cols].max())
+
+
+def assignment(cost: np.ndarray) -> np.ndarray:
+    """Column of each row in the minimum-cost assignment of a square cost matrix.
+
+    When every row's cheapest column is a different one, that choice is the
+    minimum (each row pays its own lower bound) and no search is needed, which
+    is every step of a well-resolved sweep. Otherwise SciPy's
+    ``linear_sum_assignment`` decides; it is imported here, on first need, because
+    ``scipy.optimize`` costs a quarter of a second to import (the command line's
+    startup).
+    """
+    cols = np.argmin(cost, axis=1)
+    if np.unique(cols).size == cols.size:
+        return cols
+    import scipy.optimize
+
     rows, cols = scipy.optimize.linear_sum_assignment(cost)
-    return cols[np.argsort(rows)], float(cost[rows, cols].max())
+    return cols[np.argsort(rows)]
 
 
 #: An assignment whose worst pair costs more than this is retried on a halved step.
@@ -810,6 +828,8 @@ def _hump_peak(
     ae: Aeroelastic, qa: float, la: complex, qb: float, lb: complex
 ) -> tuple[float, complex]:
     """Maximum of Re(lambda) of a branch inside [qa, qb] (bounded scalar search)."""
+    import scipy.optimize  # on first need, as in ``assignment``
+
     res = scipy.optimize.minimize_scalar(
         lambda q: -_branch_root(ae, q, qa, la, qb, lb).real,
         bounds=(qa, qb),
@@ -1011,6 +1031,8 @@ def _hidden_coalescences(
             qa, qb = float(sw.q[k - 1]), float(sw.q[k])
             pair = np.array([[la[i], la[j]], [lb[i], lb[j]]])
             worst = _pair_damping(ae, qa, qb, pair)
+            import scipy.optimize  # on first need, as in ``assignment``
+
             res = scipy.optimize.minimize_scalar(
                 lambda q, f=worst: -f(q),
                 bounds=(qa, qb),
@@ -1170,10 +1192,7 @@ def branch_roots(
         hist = [samples[k]]
     else:
         start = solve_roots(ae, float(sw.q[k]))
-        rows, cols = scipy.optimize.linear_sum_assignment(
-            np.abs(sw.lam[k][:, None] - start.lam[None, :])
-        )
-        hist = [start.take(cols[np.argsort(rows)])]
+        hist = [start.take(assignment(np.abs(sw.lam[k][:, None] - start.lam[None, :])))]
     _advance(ae, hist, q, omega_ref, at_q)
     return hist[-1].lam
 
