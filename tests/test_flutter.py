@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import sys
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 import scipy.optimize
-from conftest import PROBLEMS
+from conftest import PROBLEMS, ROOT
 
 from mdo.aeroelastic.flutter import (
     Aeroelastic,
@@ -22,8 +23,10 @@ from mdo.aeroelastic.flutter import (
     track,
 )
 from mdo.problem import load_problem
+from mdo.run import prepare
 from mdo.structure.model import build_structural_model
 from mdo.structure.modes import free_vibration
+from mdo.studies.regression import reference_path
 
 U = 1.0
 
@@ -300,3 +303,19 @@ def test_assignment_is_the_minimum_cost_assignment() -> None:
             best = cost[rows, cols].sum()
             assert cost[np.arange(n), mine].sum() == pytest.approx(best, rel=1e-14)
     assert conflicts >= 3  # the fallback ran
+
+
+def test_an_onset_followed_far_onto_the_unreduced_matrices_lists_no_truncated_crossings() -> None:
+    """The committed AN1 tailoring optimum (lambda_a 280): the 32-mode search puts the
+    onset 2.6 % high, ``onset_on_full`` follows it onto the unreduced matrices (no
+    second search on 64 modes), and the reduced search's later crossings (elastic modes
+    18-26 at 210-255 Hz) are left out with a note. The onset is the reference's, which
+    was made by following the onset of a second search, on 64 modes."""
+    path = PROBLEMS / "an1_tailoring.toml"
+    ref = json.loads(reference_path(path, ROOT / "results" / "regression").read_text())
+    job = prepare(path, {"ritz.terms": ref["terms"], "design.ipopt.print_level": 0})
+    p = job.space.p(np.array([ref["design"][n] for n in job.space.names]))
+    res = analyse_flutter(job.model, p, 1.5 * ref["q_flutter"])  # as ``reanalyse``
+    assert [c.kind for c in res.crossings] == ["onset"]
+    assert any("not listed" in n and "% from the unreduced" in n for n in res.notes)
+    assert res.q_flutter == pytest.approx(ref["q_flutter"], rel=1e-9)

@@ -1611,8 +1611,17 @@ def truncation_confirmed(full: Aeroelastic, res: FlutterResult) -> bool:
 
 
 #: Farthest relative move of the onset from the reduced to the unreduced matrices that
-#: ``onset_on_full`` follows; beyond it the reduced basis is enlarged instead.
-TRUNCATION_FOLLOW = 0.02
+#: ``onset_on_full`` follows (its steps double from TRUNCATION_RTOL, so the last is
+#: 10.24 %); beyond it the reduced basis is enlarged instead. At the committed AN1
+#: tailoring optimum (lambda_a 280) 32 modes put the onset 2.6 % high: following it
+#: there instead of searching again on 64 modes made that optimization 37 -> 24 s
+#: (the same optimum; with 2 % its last step was 1.28 % and it searched again).
+TRUNCATION_FOLLOW = 0.2
+
+#: A followed onset that moved by more than this fraction leaves the reduced search's
+#: later crossings out (with a note): that far from the unreduced model they are the
+#: truncation's (elastic modes 18-26 at 210-255 Hz at the AN1 optimum; none at 64 modes).
+TRUNCATION_TRUSTED = 0.02
 
 
 def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None:
@@ -1644,7 +1653,21 @@ def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None
     (q0, l0), (q1, l1) = sorted([(qa, la), (qb, lb)], key=lambda t: t[0])
     q_star, lam = refine_crossing(full, q0, l0, q1, l1)
     moved = _with_onset(res, onset, q_star, lam)
-    return moved if truncation_confirmed(full, moved) else None
+    if not truncation_confirmed(full, moved):
+        return None
+    shift = q_star / q_r - 1.0
+    if abs(shift) <= TRUNCATION_TRUSTED:
+        return moved
+    note = (
+        "crossings above the first onset are not listed: the search on the reduced"
+        f" (modal) matrices put the onset {100 * (q_r / q_star - 1.0):+.1f} % from the unreduced"
+        " model's, so its later crossings are the truncation's"
+    )
+    return dataclasses.replace(
+        moved,
+        crossings=[c for c in moved.crossings if c.q <= q_star],
+        notes=(*moved.notes, note),
+    )
 
 
 def _with_onset(res: FlutterResult, onset: Crossing, q: float, lam: complex) -> FlutterResult:
@@ -1671,11 +1694,11 @@ def analyse_flutter(
 
     The search runs on the first ``FLUTTER_MODES`` wing modes; the unreduced
     matrices then confirm the onset (``truncation_confirmed``). When they do
-    not, the onset is followed onto them (``onset_on_full``: within 2 %), and
+    not, the onset is followed onto them (``onset_on_full``: within 10 %), and
     failing that the basis is doubled and the search repeats (all w functions
     at the end). At high dynamic pressure the aerodynamic stiffness couples
-    many modes: on the AN1 tailoring optimum (lambda_a 290) 32 modes put the
-    onset 12 % low and 64 modes 1.5 % high.
+    many modes: on the committed AN1 tailoring optimum (lambda_a 280) 32 modes
+    put the onset 2.6 % high, and it is followed.
     """
     mats = _flutter_matrices(model, p)  # once: the reduced and the full matrices share it
     flight = model.flight
