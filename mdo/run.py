@@ -65,20 +65,33 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
     design = problem.spec.design
     if design is None:
         raise ProblemError(path, "design", "a [design] section is required for mdo run")
+    _check_solver_options(path, design)
     groups = variable_groups(design)
     try:
         aircraft = prepare_aircraft(problem.aircraft, groups)
     except ValueError as exc:
         raise ProblemError(path, "design.variables", str(exc)) from None
     conditions = envelope_conditions(problem) if design.envelope_margin else ()
-    model = design_model(aircraft, [c.flight for c in conditions] or [problem.flight])
-    try:
-        space = design_space(model.aircraft, model.layout, model.p0, groups)
-    except ValueError as exc:
-        raise ProblemError(path, "design.variables", str(exc)) from None
-    _check_solver_options(path, design)
+    flights = [c.flight for c in conditions] or [problem.flight]
+    # The variables and the budget do not depend on the Ritz level: checked on the
+    # file's level first, a bad [design] is reported before the level selection's
+    # flutter searches (0.4 s on OR1).
+    start = build_structural_model(aircraft, flights[0])
+    optimization_spec(path, design, start, _design_space(path, start, groups), conditions)
+    model = design_model(aircraft, flights)
+    space = _design_space(path, model, groups)
     spec = optimization_spec(path, design, model, space, conditions)
     return Job(problem, model, space, spec, groups)
+
+
+def _design_space(
+    path: str | Path, model: StructuralModel, groups: list[VariableGroup]
+) -> DesignSpace:
+    """``design_space`` of the model; a group it cannot build is an error of the file."""
+    try:
+        return design_space(model.aircraft, model.layout, model.p0, groups)
+    except ValueError as exc:
+        raise ProblemError(path, "design.variables", str(exc)) from None
 
 
 def variable_groups(design: DesignIn) -> list[VariableGroup]:
