@@ -79,7 +79,9 @@ def test_a_one_percent_change_of_any_material_constant_is_a_readable_regression(
     for material, key, value in CONSTANTS:
         moved = repr(float(value) * 1.01)
         problem.write_text(_with_constant(text, material, key, value, moved))
-        assert main(["regress", str(problem), "--refs", str(refs)]) == EXIT_REGRESSION
+        # the re-analysis of the committed design is what must see it (no re-optimization)
+        args = ["regress", str(problem), "--refs", str(refs), "--analysis-only"]
+        assert main(args) == EXIT_REGRESSION
         out = capsys.readouterr().out
         assert out.splitlines()[0].split()[:4] == ["problem", "quantity", "reference", "now"]
         flagged = [ln for ln in out.splitlines() if ln.rstrip().endswith("REGRESSION")]
