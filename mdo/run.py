@@ -325,8 +325,9 @@ def report(s: dict[str, Any]) -> str:
         f"  mechanism: {before['mechanism']} -> {after.get('mechanism')}",
         f"  laminate weight (both wings): {s['weight_before']:.6g} -> {s['weight_after']:.6g} "
         f"{u['force']}",
-        "  design:",
     ]
+    lines += [f"  note on the result's flutter search: {n}" for n in after.get("notes", [])]
+    lines.append("  design:")
     for d in s["design"]:
         lines.append(
             f"    {d['name']:>18} {d['start']:>11.5g} -> {d['optimum']:>11.5g} {d['unit']}"

@@ -235,6 +235,26 @@ def test_projected_start_is_reported_once(run_or1: tuple[int, str, str, Path]) -
     assert PROJECTED not in report({**s, "start_projected": False})
 
 
+def test_the_notes_of_the_results_flutter_search_are_in_the_report(
+    run_or1: tuple[int, str, str, Path],
+) -> None:
+    """A note of the verifying search (e.g. crossings left out after a far follow onto
+    the unreduced matrices) is a line of report.txt, after the weight, before the design."""
+    _, _, _, out = run_or1
+    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert s["flutter_after"]["notes"] == []
+    plain = report(s).splitlines()
+    noted = {**s, "flutter_after": {**s["flutter_after"], "notes": ["one", "two"]}}
+    lines = report(noted).splitlines()
+    at = plain.index("  design:")
+    assert lines == [
+        *plain[:at],
+        "  note on the result's flutter search: one",
+        "  note on the result's flutter search: two",
+        *plain[at:],
+    ]
+
+
 # --- the first-frequency constraint -------------------------------------------------
 
 
