@@ -1621,7 +1621,9 @@ TRUNCATION_FOLLOW = 0.2
 #: A followed onset that moved by more than this fraction leaves the reduced search's
 #: later crossings out (with a note): that far from the unreduced model they are the
 #: truncation's (elastic modes 18-26 at 210-255 Hz at the AN1 optimum; none at 64 modes).
-TRUNCATION_TRUSTED = 0.02
+#: It is the farthest step of the follow before the sixth session (TRUNCATION_FOLLOW was
+#: 0.02), so every result that was followed then lists what it listed then.
+TRUNCATION_TRUSTED = 0.0128
 
 
 def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None:
