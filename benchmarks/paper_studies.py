@@ -39,6 +39,7 @@ import csv
 import io
 import json
 import math
+import shutil
 import time
 import tomllib
 from collections.abc import Callable, Sequence
@@ -867,6 +868,9 @@ def run_mdo_sweep(
 ) -> list[dict[str, str]]:
     """``mdo sweep PATH --set KEY=SPEC --out OUT_DIR [EXTRA]``; returns the rows of its CSV."""
     buf = io.StringIO()
+    # this script's own folder, regenerated: the committed copy has no mdo results
+    # marker (``mdo sweep`` replaces only folders it wrote), so it is removed first
+    shutil.rmtree(out_dir, ignore_errors=True)
     argv = ["sweep", str(path), "--set", f"{key}={spec}", "--out", str(out_dir), *extra]
     with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
         status = mdo_main(argv)
