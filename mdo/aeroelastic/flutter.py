@@ -1040,7 +1040,7 @@ def _hidden_coalescences(
                 options={"xatol": 1e-7 * max(qb, 1.0)},
             )
             qm = float(res.x)
-            if worst(qm) <= ROUNDOFF * np.max(np.abs(lb)):
+            if -res.fun <= ROUNDOFF * np.max(np.abs(lb)):  # res.fun = -worst(qm)
                 continue
             for lo, hi, kind in ((qa, qm, "onset"), (qm, qb, "restabilisation")):
                 if worst(lo) * worst(hi) > 0.0:
