@@ -39,7 +39,7 @@ from mdo.optimization.optimize import (
 from mdo.plots import plot_envelope, plot_flutter, plot_history, plot_thickness_maps
 from mdo.problem import DesignIn, Problem, ProblemError, load_problem
 from mdo.refinement import refined_flutter
-from mdo.structure.aircraft import Aircraft, lambda_a_per_q
+from mdo.structure.aircraft import lambda_a_per_q
 from mdo.structure.model import StructuralModel, build_structural_model
 
 
@@ -77,10 +77,12 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
     # file's level first, a bad [design] is reported before the level selection's
     # flutter searches (0.4 s on OR1).
     start = build_structural_model(aircraft, flights[0])
-    optimization_spec(path, design, start, _design_space(path, start, groups), conditions)
-    model = design_model(aircraft, flights)
-    space = _design_space(path, model, groups)
-    spec = optimization_spec(path, design, model, space, conditions)
+    space = _design_space(path, start, groups)
+    spec = optimization_spec(path, design, start, space, conditions)
+    model = design_model(start, flights)
+    if model is not start:
+        space = _design_space(path, model, groups)
+        spec = optimization_spec(path, design, model, space, conditions)
     return Job(problem, model, space, spec, groups)
 
 
@@ -108,14 +110,16 @@ def variable_groups(design: DesignIn) -> list[VariableGroup]:
     ]
 
 
-def design_model(aircraft: Aircraft, flights: list[Flight]) -> StructuralModel:
+def design_model(start: StructuralModel, flights: list[Flight]) -> StructuralModel:
     """The model the optimization starts on, at the first flight condition.
 
-    With ``terms = "auto"`` the finest of the levels whose flutter q of the start
-    design is within ``ritz.tolerance`` at each flight condition; else the file's.
+    ``start`` is the file's level at that condition. With ``terms = "auto"`` the
+    finest of the levels whose flutter q of the start design is within
+    ``ritz.tolerance`` at each flight condition; else ``start`` itself.
     """
+    aircraft = start.aircraft
     if not aircraft.ritz.auto:
-        return build_structural_model(aircraft, flights[0])
+        return start
     refined = [refined_flutter(aircraft, f).model for f in flights]
     return dataclasses.replace(max(refined, key=lambda m: m.space.size), flight=flights[0])
 
