@@ -248,7 +248,7 @@ def _same_analysis_groups(names: list[str]) -> list[list[str]]:
     """The shipped files grouped by identical analysis inputs: files that differ only in
     their [design], [envelope], name or title (or1_tailoring, or1_min_weight and
     or1_tailoring_large; or1 and or1_envelope; an1 and an1_tailoring) give bit for bit
-    the same flutter searches, so each group is searched once (the 1e8 sweep is most of
+    the same flutter searches, so each group is searched once (the 1e4 sweep is most of
     this test's time) and its other members are checked to be in it."""
     groups: dict[str, list[str]] = {}
     for name in names:
@@ -267,10 +267,14 @@ def test_every_shipped_flutter_problem_is_in_one_range_group() -> None:
 
 @pytest.mark.parametrize("group", FLUTTER_GROUPS, ids=["+".join(g) for g in FLUTTER_GROUPS])
 def test_first_onset_does_not_depend_on_the_range_searched(group: list[str]) -> None:
-    """Every shipped problem: the same q_flutter (1e-6) for q_max from 1.01 to 1e8 times
-    q_flutter (the steps follow the roots, not the grid), and no instability reported
-    for a q_max far below it (the round-off floor), with a note where it is unresolvable.
-    Files with identical analysis inputs (``FLUTTER_GROUPS``) are searched once."""
+    """Every shipped problem: the same q_flutter (1e-6) for q_max from 1.01 to 1e4 times
+    q_flutter (the steps follow the roots, not the grid: the first grid interval is then
+    hundreds of times the onset, and the search halves its way down), and no instability
+    reported for a q_max far below it (the round-off floor), with a note where it is
+    unresolvable. Files with identical analysis inputs (``FLUTTER_GROUPS``) are searched
+    once. (Up to 1e8 the onset is the same too, but beyond 1e7 q_flutter PL1's real roots
+    sit at the round-off floor, 1e-9 of the largest root, and the search spends 6 s on
+    their sign; docs/flutter.md.)"""
     job = load_problem(PROBLEMS / f"{group[0]}.toml", {"ritz.terms": 20})
     model = build_structural_model(job.aircraft, job.flight)
     base = analyse_flutter(model)
@@ -278,7 +282,7 @@ def test_first_onset_does_not_depend_on_the_range_searched(group: list[str]) -> 
         base = analyse_flutter(model, q_max=1e3 * model.flight.q_max)
     qf = base.q_flutter
     assert qf is not None and qf > 0.0
-    for factor in (1.01, 1e8):
+    for factor in (1.01, 1e4):
         res = analyse_flutter(model, q_max=factor * qf)
         assert res.q_flutter == pytest.approx(qf, rel=1e-6)
     for q_max in (1e-3 * qf, 1e-9):
