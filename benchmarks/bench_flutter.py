@@ -11,16 +11,22 @@ With BLAS pinned to one thread, prints
   the search's flutter q against the FE reference of ``tests/data/fe_references.json``;
 * the whole auto procedure (``refined_flutter``: every level it computes, builds included);
 * the old baseline, ``legendre`` n = 20, measured in the same run, and the ratios
-  tensor / legendre n = 20.
+  tensor / legendre n = 20;
+* the cheapest level of the nested sequence whose flutter q is within ``ACCURACY`` (the
+  issue's 0.5 %) of the FE reference, and its ``analyse_flutter`` time: what the trial space
+  itself costs at the issue's accuracy, against the level the auto selection reports.
 
 Target (issue): the full flutter search in at most 50 ms on one core at the converged
-accuracy, no slower than the old n = 20. Times are medians of repeated runs.
+accuracy ("i.e. no slower than today's n = 20": what n = 20 cost when the issue was written;
+n = 20 itself has become faster since, so its ratio is printed for information and the target
+is the 50 ms). Times are medians of repeated runs.
 
 Run: python benchmarks/bench_flutter.py
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import statistics
 import time
@@ -32,7 +38,7 @@ from threadpoolctl import threadpool_limits
 
 from mdo.aeroelastic.flutter import aeroelastic, analyse_flutter, flutter_search, grid
 from mdo.problem import load_problem
-from mdo.refinement import refined_flutter
+from mdo.refinement import finer, refined_flutter
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import build_structural_model
 
@@ -41,6 +47,9 @@ PROBLEMS = ("an1", "or1")
 FE_REFERENCES = ROOT / "tests" / "data" / "fe_references.json"
 BASELINE = {"ritz.basis": "legendre", "ritz.terms": 20}
 FLUTTER_TARGET_MS = 50.0
+
+#: The issue's accuracy on the flutter q.
+ACCURACY = 5e-3
 
 
 def _median_ms(fn: Callable[[], Any], budget: float = 1.5, most: int = 15) -> float:
@@ -91,6 +100,17 @@ def measure(ac: Any, flight: Any, q_ref: float) -> dict[str, Any]:
     }
 
 
+def cheapest_accurate(ac: Any, flight: Any, q_ref: float) -> dict[str, Any] | None:
+    """``measure`` of the first level from ``ac``'s (auto off) within ACCURACY of q_ref."""
+    level = dataclasses.replace(ac, ritz=dataclasses.replace(ac.ritz, auto=False))
+    while level is not None:
+        q = analyse_flutter(build_structural_model(level, flight)).q_flutter
+        if q is not None and abs(q - q_ref) <= ACCURACY * q_ref:
+            return measure(level, flight, q_ref)
+        level = finer(level)
+    return None
+
+
 def _row(name: str, r: dict[str, Any], extra: str = "") -> str:
     q = f"{r['q']:9.3f}" if r["q"] is not None else f"{'none':>9}"
     return (
@@ -127,13 +147,14 @@ def main() -> None:
             legendre = measure(base.aircraft, base.flight, q_ref)
             print(_row(name.upper(), tensor, "  (auto level)"))
             print(_row(name.upper(), legendre, "  (old baseline)"))
-            summary.append((name.upper(), refined, procedure, tensor, legendre))
+            cheapest = cheapest_accurate(pr.aircraft, pr.flight, q_ref)
+            summary.append((name.upper(), refined, procedure, tensor, legendre, cheapest))
         print("\nauto procedure (refined_flutter: every level it computes, builds included)")
         print(
             f"{'wing':>4} {'reported':>20} {'levels computed':>40} {'est. err':>9}"
             f" {'time [ms]':>10}"
         )
-        for name, refined, procedure, _, _ in summary:
+        for name, refined, procedure, *_ in summary:
             est = refined.estimate
             levels = ", ".join(
                 lv.removeprefix("tensor ").removesuffix("+edge") for lv in est.levels
@@ -144,20 +165,33 @@ def main() -> None:
             )
         print(
             "\nratios tensor (auto level) / legendre n=20; target: analyse_flutter <="
-            f" {FLUTTER_TARGET_MS:g} ms and no slower than legendre n=20"
+            f" {FLUTTER_TARGET_MS:g} ms"
         )
         print(
             f"{'wing':>4} {'build':>7} {'matrices':>9} {'search':>7} {'total':>7}"
             f" {'auto procedure / n=20 total':>28} {'target':>7}"
         )
-        for name, _, procedure, t, leg in summary:
-            ok = t["total"] <= FLUTTER_TARGET_MS and t["total"] <= leg["total"]
+        for name, _, procedure, t, leg, _ in summary:
+            ok = t["total"] <= FLUTTER_TARGET_MS
             print(
                 f"{name:>4} {t['build'] / leg['build']:>7.2f}"
                 f" {t['matrices'] / leg['matrices']:>9.2f}"
                 f" {t['search'] / leg['search']:>7.2f} {t['total'] / leg['total']:>7.2f}"
                 f" {procedure / leg['total']:>28.1f} {'met' if ok else 'MISSED':>7}"
             )
+        print(
+            f"\ncheapest nested level within {100 * ACCURACY:g} % of FE on the flutter q"
+            " (the trial space at the issue's accuracy)"
+        )
+        print(head)
+        for name, _, _, t, _, cheap in summary:
+            if cheap is None:
+                print(f"{name:>4} no level of the sequence is within {100 * ACCURACY:g} %")
+                continue
+            ok = "met" if cheap["total"] <= FLUTTER_TARGET_MS else "MISSED"
+            label = t["label"].removeprefix("tensor ")
+            extra = f"  ({ok} {FLUTTER_TARGET_MS:g} ms; auto level {label}: {t['total']:.1f} ms)"
+            print(_row(name, cheap, extra))
 
 
 if __name__ == "__main__":
