@@ -120,6 +120,37 @@ def test_narrow_hump_between_grid_points_is_found() -> None:
     np.testing.assert_allclose([c.q for c in res.crossings], exact, rtol=1e-8)
 
 
+def _decoupled(omega: np.ndarray, damping: np.ndarray) -> Aeroelastic:
+    """Uncoupled modes lambda^2 + q c lambda + omega^2 = 0 (U = 1, no K_A)."""
+    n = len(omega)
+    return Aeroelastic(np.eye(n), np.diag(omega**2), np.zeros((n, n)), np.diag(damping), 1.0, False)
+
+
+def _decoupled_root(omega: float, c: float, q: float) -> complex:
+    return complex(-0.5 * q * c, math.sqrt(omega**2 - (0.5 * q * c) ** 2))
+
+
+@pytest.mark.parametrize("extra", [0, 60], ids=["all-eigenvalues", "refined-on-T"])
+def test_hidden_coalescence_pair_is_the_two_branches_not_a_root_between(extra: int) -> None:
+    """Two branches of like frequency and damping -1 and -9 at q = 1, a third branch
+    between them (-5, at their mean): the pair's roots are the two branches' own, the
+    least stable first. (The two roots nearest the pair's middle, the rule before the
+    seventh session, are the third and one of the two.) ``extra`` well-separated higher
+    modes make the state matrix large enough for the T(lambda) refinement."""
+    import mdo.aeroelastic.flutter as fl
+
+    roots = {"A": (-1.0, 10.0), "B": (-9.0, 10.1), "C": (-5.0, 10.05)}  # (Re, Im) at q = 1
+    c = np.array([-2.0 * re for re, _ in roots.values()])
+    omega = np.sqrt([re**2 + im**2 for re, im in roots.values()])
+    high = 100.0 + 10.0 * np.arange(extra)
+    ae = _decoupled(np.concatenate([omega, high]), np.concatenate([c, np.full(extra, 0.1)]))
+    assert (ae.M.shape[0] * 2 >= fl.INVERSE_ITERATION_FROM) == (extra > 0)
+    pair = np.array([[_decoupled_root(omega[i], c[i], q) for i in (0, 1)] for q in (0.9, 1.1)])
+    got = fl._pair_roots(ae, 1.0, 0.9, 1.1, pair)
+    want = [_decoupled_root(omega[0], c[0], 1.0), _decoupled_root(omega[1], c[1], 1.0)]
+    np.testing.assert_allclose(got, want, rtol=1e-10)
+
+
 @pytest.fixture(scope="module")
 def an1():
     problem = load_problem(PROBLEMS / "an1.toml")

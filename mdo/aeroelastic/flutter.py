@@ -969,18 +969,56 @@ def _sign_segments(
     return [(qa, la, qm, lm), (qm, lm, qb, lb)] if lm.real > floor else []
 
 
-def _pair_roots(ae: Aeroelastic, q: float, qa: float, qb: float, pair: np.ndarray) -> list[complex]:
-    """The two roots (Im >= 0) nearest the middle of a pair of branches, least stable first.
+#: Two roots refined from the two branches of a pair are one root found twice when they
+#: agree to this fraction of their modulus (``_two_roots_near``).
+SAME_PAIR_ROOT = 1e-6
 
-    ``pair`` holds the two branches' roots at qa (row 0) and qb (row 1).
+
+def _two_roots_near(ae: Aeroelastic, q: float, guesses: np.ndarray) -> list[complex] | None:
+    """The roots at q next to the two ``guesses``, each refined on T(lambda), or None.
+
+    ``Quadratic.refine`` (one factorisation of order m each, against all eigenvalues
+    of the state matrix of order 2m); None unless both land within NEAR_GUESS of
+    their guesses, in the upper half plane, on two different roots.
+    """
+    T = ae.quadratic(q)
+    start = _seeded_start(ae.M.shape[0])
+    out = []
+    for guess in guesses:
+        got = T.refine(complex(guess), start)
+        if got is None or abs(got.lam - guess) > NEAR_GUESS * abs(guess) or got.lam.imag < 0.0:
+            return None
+        out.append(complex(got.lam))
+    if abs(out[0] - out[1]) <= SAME_PAIR_ROOT * abs(out[0]):
+        return None
+    return out
+
+
+def _pair_roots(ae: Aeroelastic, q: float, qa: float, qb: float, pair: np.ndarray) -> list[complex]:
+    """The two roots (Im >= 0) of a pair of branches at q, least stable first.
+
+    ``pair`` holds the two branches' roots at qa (row 0) and qb (row 1); each
+    branch's root at q is the one next to its linear interpolation. A state matrix
+    of order INVERSE_ITERATION_FROM or more refines those on T(lambda)
+    (``_two_roots_near``); otherwise, or when that does not give two roots, all
+    eigenvalues give the nearest to each, and when that is one root for both, the
+    two nearest the middle of the pair. (Before the seventh session the two
+    nearest the middle were always taken; of two branches of like frequency but
+    very different damping, that was often a third root lying between them.)
     """
     t = (q - qa) / (qb - qa)
-    centre = np.mean(pair[0] + t * (pair[1] - pair[0]))
+    guesses = pair[0] + t * (pair[1] - pair[0])
     A, _ = ae.state_matrix(q)
+    if A.shape[0] >= INVERSE_ITERATION_FROM:
+        near = _two_roots_near(ae, q, guesses)
+        if near is not None:
+            return sorted(near, key=lambda v: -v.real)
     lam = scipy.linalg.eigvals(A, check_finite=False)
     lam = lam[lam.imag >= 0.0]
-    near = lam[np.argsort(np.abs(lam - centre))[:2]]
-    return sorted((complex(v) for v in near), key=lambda v: -v.real)
+    nearest = [int(np.argmin(np.abs(lam - g))) for g in guesses]
+    if nearest[0] == nearest[1]:
+        nearest = list(np.argsort(np.abs(lam - np.mean(guesses)))[:2])
+    return sorted((complex(lam[j]) for j in nearest), key=lambda v: -v.real)
 
 
 def _pair_damping(ae: Aeroelastic, qa: float, qb: float, pair: np.ndarray):
