@@ -135,8 +135,10 @@ def test_hidden_coalescence_pair_is_the_two_branches_not_a_root_between(extra: i
     """Two branches of like frequency and damping -1 and -9 at q = 1, a third branch
     between them (-5, at their mean): the pair's roots are the two branches' own, the
     least stable first. (The two roots nearest the pair's middle, the rule before the
-    seventh session, are the third and one of the two.) ``extra`` well-separated higher
-    modes make the state matrix large enough for the T(lambda) refinement."""
+    seventh session, are the third and one of the two.) When both interpolated positions
+    are next to one root, the two roots nearest the middle are taken. ``extra``
+    well-separated higher modes make the state matrix large enough for the T(lambda)
+    refinement (which then lands twice on one root and hands over to all eigenvalues)."""
     import mdo.aeroelastic.flutter as fl
 
     roots = {"A": (-1.0, 10.0), "B": (-9.0, 10.1), "C": (-5.0, 10.05)}  # (Re, Im) at q = 1
@@ -147,8 +149,12 @@ def test_hidden_coalescence_pair_is_the_two_branches_not_a_root_between(extra: i
     assert (ae.M.shape[0] * 2 >= fl.INVERSE_ITERATION_FROM) == (extra > 0)
     pair = np.array([[_decoupled_root(omega[i], c[i], q) for i in (0, 1)] for q in (0.9, 1.1)])
     got = fl._pair_roots(ae, 1.0, 0.9, 1.1, pair)
-    want = [_decoupled_root(omega[0], c[0], 1.0), _decoupled_root(omega[1], c[1], 1.0)]
-    np.testing.assert_allclose(got, want, rtol=1e-10)
+    a, b, c_root = (_decoupled_root(omega[i], c[i], 1.0) for i in range(3))
+    np.testing.assert_allclose(got, [a, b], rtol=1e-10)
+    # both interpolated positions next to one root (A): the two roots nearest the
+    # middle instead, A and then C (distance 4) rather than B (distance 8)
+    close = np.array([[pair[0, 0], pair[0, 0] + 1e-3], [pair[1, 0], pair[1, 0] + 1e-3]])
+    np.testing.assert_allclose(fl._pair_roots(ae, 1.0, 0.9, 1.1, close), [a, c_root], rtol=1e-10)
 
 
 @pytest.fixture(scope="module")
