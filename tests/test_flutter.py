@@ -146,7 +146,7 @@ def test_hidden_coalescence_pair_is_the_two_branches_not_a_root_between(extra: i
     omega = np.sqrt([re**2 + im**2 for re, im in roots.values()])
     high = 100.0 + 10.0 * np.arange(extra)
     ae = _decoupled(np.concatenate([omega, high]), np.concatenate([c, np.full(extra, 0.1)]))
-    assert (ae.M.shape[0] * 2 >= fl.INVERSE_ITERATION_FROM) == (extra > 0)
+    assert (ae.M.shape[0] * 2 >= fl.PAIR_REFINE_FROM) == (extra > 0)
     pair = np.array([[_decoupled_root(omega[i], c[i], q) for i in (0, 1)] for q in (0.9, 1.1)])
     got = fl._pair_roots(ae, 1.0, 0.9, 1.1, pair)
     a, b, c_root = (_decoupled_root(omega[i], c[i], 1.0) for i in range(3))

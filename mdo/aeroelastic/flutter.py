@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 from typing import Any
 
 import numpy as np
@@ -377,10 +377,14 @@ def _shifted_lu(B: np.ndarray, guess: complex) -> tuple[np.ndarray, np.ndarray] 
     return lu
 
 
+@cache
 def _seeded_start(n: int) -> np.ndarray:
-    """The fixed start vector of inverse iteration (unit norm, seeded)."""
+    """The fixed start vector of inverse iteration (unit norm, seeded; read-only, made
+    once per order)."""
     x = np.random.default_rng(0).standard_normal(n).astype(complex)
-    return x / np.linalg.norm(x)
+    x /= np.linalg.norm(x)
+    x.flags.writeable = False
+    return x
 
 
 def _inverse_steps(
@@ -493,7 +497,7 @@ def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
     _check(A, q)
     if A.shape[0] >= INVERSE_ITERATION_FROM:
         if abs(complex(guess).imag) >= OSCILLATORY * abs(guess):
-            got = ae.quadratic(q).refine(guess, _seeded_start(ae.M.shape[0]))
+            got = ae.quadratic(q).refine(guess, _seeded_start(ae.M.shape[0]), left=False)
             if got is not None and abs(got.lam - guess) <= NEAR_GUESS * abs(guess):
                 return got.lam
         lam_near = inverse_iteration(A, guess)
@@ -969,6 +973,11 @@ def _sign_segments(
     return [(qa, la, qm, lm), (qm, lm, qb, lb)] if lm.real > floor else []
 
 
+#: State-matrix order from which ``_pair_roots`` refines the pair on T(lambda): measured
+#: (one BLAS thread, decoupled test systems, guesses on the roots) all eigenvalues 0.08,
+#: 0.22, 0.65 and 2.6 ms against 0.10, 0.12, 0.15 and 0.45 ms at orders 20, 40, 68, 100.
+PAIR_REFINE_FROM = 32
+
 #: Two roots refined from the two branches of a pair are one root found twice when they
 #: agree to this fraction of their modulus (``_two_roots_near``).
 SAME_PAIR_ROOT = 1e-6
@@ -985,7 +994,7 @@ def _two_roots_near(ae: Aeroelastic, q: float, guesses: np.ndarray) -> list[comp
     start = _seeded_start(ae.M.shape[0])
     out = []
     for guess in guesses:
-        got = T.refine(complex(guess), start)
+        got = T.refine(complex(guess), start, left=False)
         if got is None or abs(got.lam - guess) > NEAR_GUESS * abs(guess) or got.lam.imag < 0.0:
             return None
         out.append(complex(got.lam))
@@ -999,7 +1008,7 @@ def _pair_roots(ae: Aeroelastic, q: float, qa: float, qb: float, pair: np.ndarra
 
     ``pair`` holds the two branches' roots at qa (row 0) and qb (row 1); each
     branch's root at q is the one next to its linear interpolation. A state matrix
-    of order INVERSE_ITERATION_FROM or more refines those on T(lambda)
+    of order PAIR_REFINE_FROM or more refines those on T(lambda)
     (``_two_roots_near``); otherwise, or when that does not give two roots, all
     eigenvalues give the nearest to each, and when that is one root for both, the
     two nearest the middle of the pair. (Before the seventh session the two
@@ -1009,7 +1018,7 @@ def _pair_roots(ae: Aeroelastic, q: float, qa: float, qb: float, pair: np.ndarra
     t = (q - qa) / (qb - qa)
     guesses = pair[0] + t * (pair[1] - pair[0])
     A, _ = ae.state_matrix(q)
-    if A.shape[0] >= INVERSE_ITERATION_FROM:
+    if A.shape[0] >= PAIR_REFINE_FROM:
         near = _two_roots_near(ae, q, guesses)
         if near is not None:
             return sorted(near, key=lambda v: -v.real)

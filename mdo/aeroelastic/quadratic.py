@@ -48,11 +48,12 @@ FREE_STEPS = 2
 
 @dataclass(frozen=True)
 class RefinedRoot:
-    """A root of T(lambda) and its unit right and left null vectors (T a ~ 0, b^H T ~ 0)."""
+    """A root of T(lambda) and its unit right and left null vectors (T a ~ 0, b^H T ~ 0;
+    ``left`` None when it was not asked for)."""
 
     lam: complex
     right: np.ndarray
-    left: np.ndarray
+    left: np.ndarray | None
 
 
 class Quadratic:
@@ -73,14 +74,15 @@ class Quadratic:
         Z = P[:, 0] + 1j * P[:, 1]
         return Z[:m], Z[m : 2 * m], Z[2 * m :]
 
-    def refine(self, guess: complex, start: np.ndarray) -> RefinedRoot | None:
+    def refine(self, guess: complex, start: np.ndarray, left: bool = True) -> RefinedRoot | None:
         """The root next to ``guess`` by residual inverse iteration.
 
         ``start`` is the guess's vector (any vector not orthogonal to the root's; one
-        plain inverse-iteration step first brings it close). Returns None when an
-        iteration does not settle below its tolerance in MAX_STEPS steps, T(guess) is
-        singular to working precision or a number is not finite; the caller then
-        solves for all roots instead.
+        plain inverse-iteration step first brings it close); ``left = False`` skips
+        the left vector (a third of the cost) where only the root is needed. Returns
+        None when an iteration does not settle below its tolerance in MAX_STEPS
+        steps, T(guess) is singular to working precision or a number is not finite;
+        the caller then solves for all roots instead.
         """
         sigma = complex(guess)
         with np.errstate(all="ignore"):
@@ -101,6 +103,8 @@ class Quadratic:
                 moved, lam = abs(new - lam) / abs(new), new
                 settled = _settled(moved, last, STEP_TOL)
                 if settled is not None:
+                    if settled and not left:
+                        return RefinedRoot(complex(lam), a, None)
                     b = self._left(lu, piv, lam) if settled else None
                     return None if b is None else RefinedRoot(complex(lam), a, b)
                 last = moved if step >= FREE_STEPS else np.inf
