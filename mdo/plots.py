@@ -705,6 +705,7 @@ def plot_ply_drops(
                         va="center",
                         fontsize=9,
                         color="w" if norm(n[i, c]) < 0.6 else "k",
+                        in_layout=False,
                     )
             for a, b in grid.adjacent():
                 (ia, ca), (ib, cb) = grid.row_col(a), grid.row_col(b)
@@ -726,6 +727,7 @@ def plot_ply_drops(
                         ha="center",
                         va="center",
                         bbox={"boxstyle": "round,pad=0.1", "fc": "w", "ec": "none", "alpha": 0.8},
+                        in_layout=False,
                     )
             ax.plot(oy, ox, "k-", lw=1)
             ax.set_aspect("equal")
