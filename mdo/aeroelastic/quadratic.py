@@ -20,6 +20,7 @@ comes with the vectors of its derivative.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from scipy.linalg.lapack import zgetrf, zgetrs
@@ -135,10 +136,14 @@ class Quadratic:
         return None
 
 
+@cache
 def start_vector(n: int) -> np.ndarray:
-    """A fixed complex start vector of inverse iteration, of order n (no zero entries)."""
+    """A fixed complex start vector of inverse iteration, of order n (no zero entries;
+    read-only, made once per order)."""
     k = np.arange(1, n + 1)
-    return np.cos(k) + 1j * np.sin(k**2)
+    x = np.cos(k) + 1j * np.sin(k**2)
+    x.flags.writeable = False
+    return x
 
 
 def _settled(moved: float, last: float, tol: float) -> bool | None:
