@@ -484,6 +484,15 @@ OSCILLATORY = 1e-2
 NEAR_GUESS = 1e-2
 
 
+def _refined_near(T: Quadratic, guess: complex, start: np.ndarray) -> complex | None:
+    """The root of T refined from ``guess`` (``Quadratic.refine``, no left vector) when it
+    lies within NEAR_GUESS of the guess, else None (the caller solves otherwise)."""
+    got = T.refine(guess, start, left=False)
+    if got is None or abs(got.lam - guess) > NEAR_GUESS * abs(guess):
+        return None
+    return got.lam
+
+
 def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
     """The root at q closest to ``guess`` (eigenvalues only: the cheap refinement path).
 
@@ -497,9 +506,9 @@ def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
     _check(A, q)
     if A.shape[0] >= INVERSE_ITERATION_FROM:
         if abs(complex(guess).imag) >= OSCILLATORY * abs(guess):
-            got = ae.quadratic(q).refine(guess, _seeded_start(ae.M.shape[0]), left=False)
-            if got is not None and abs(got.lam - guess) <= NEAR_GUESS * abs(guess):
-                return got.lam
+            got = _refined_near(ae.quadratic(q), guess, _seeded_start(ae.M.shape[0]))
+            if got is not None:
+                return got
         lam_near = inverse_iteration(A, guess)
         if lam_near is not None:
             return lam_near
@@ -994,10 +1003,10 @@ def _two_roots_near(ae: Aeroelastic, q: float, guesses: np.ndarray) -> list[comp
     start = _seeded_start(ae.M.shape[0])
     out = []
     for guess in guesses:
-        got = T.refine(complex(guess), start, left=False)
-        if got is None or abs(got.lam - guess) > NEAR_GUESS * abs(guess) or got.lam.imag < 0.0:
+        got = _refined_near(T, complex(guess), start)
+        if got is None or got.imag < 0.0:
             return None
-        out.append(complex(got.lam))
+        out.append(got)
     if abs(out[0] - out[1]) <= SAME_PAIR_ROOT * abs(out[0]):
         return None
     return out
@@ -1017,11 +1026,11 @@ def _pair_roots(ae: Aeroelastic, q: float, qa: float, qb: float, pair: np.ndarra
     """
     t = (q - qa) / (qb - qa)
     guesses = pair[0] + t * (pair[1] - pair[0])
-    A, _ = ae.state_matrix(q)
-    if A.shape[0] >= PAIR_REFINE_FROM:
+    if ae.size >= PAIR_REFINE_FROM:
         near = _two_roots_near(ae, q, guesses)
         if near is not None:
             return sorted(near, key=lambda v: -v.real)
+    A, _ = ae.state_matrix(q)
     lam = scipy.linalg.eigvals(A, check_finite=False)
     lam = lam[lam.imag >= 0.0]
     nearest = [int(np.argmin(np.abs(lam - g))) for g in guesses]
