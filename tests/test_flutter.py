@@ -20,6 +20,7 @@ from mdo.aeroelastic.flutter import (
     assignment,
     flutter_search,
     grid,
+    solve_roots,
     track,
 )
 from mdo.problem import load_problem
@@ -165,9 +166,11 @@ def an1():
 
 
 def test_zero_dynamic_pressure_gives_the_free_vibration_frequencies(an1) -> None:
-    _, model, res = an1
+    """At q = 0 the roots of the unreduced state matrix are i omega of free vibration
+    (``free_vibration``: the symmetric generalized eigenproblem, another code path)."""
+    _, model, _ = an1
     modes = free_vibration(model)
-    lam0 = res.sweep.lam[0]
+    lam0 = solve_roots(aeroelastic(model, modes=None), 0.0).lam
     omega = np.sort(np.abs(lam0.imag[lam0.imag > 1e-6]))
     np.testing.assert_allclose(omega, modes.omega[2:], rtol=1e-9)
     assert np.abs(lam0.real).max() < 1e-9 * np.abs(lam0).max()
@@ -176,11 +179,12 @@ def test_zero_dynamic_pressure_gives_the_free_vibration_frequencies(an1) -> None
 def test_refined_onset_is_on_the_imaginary_axis(an1) -> None:
     _, model, res = an1
     assert res.q_flutter is not None
-    roots = scipy.linalg.eigvals(aeroelastic(model).state_matrix(res.q_flutter)[0])
+    full = aeroelastic(model, modes=None)  # the reported onset is the unreduced model's
+    roots = scipy.linalg.eigvals(full.state_matrix(res.q_flutter)[0])
     j = np.argmin(np.abs(roots - complex(0.0, 2 * math.pi * res.frequency_hz)))
     assert abs(roots[j].real) < 1e-9 * abs(roots[j])
     # nothing unstable just below it
-    below = scipy.linalg.eigvals(aeroelastic(model).state_matrix(res.q_flutter * 0.999)[0])
+    below = scipy.linalg.eigvals(full.state_matrix(res.q_flutter * 0.999)[0])
     assert below.real.max() < 0.0
 
 
@@ -344,6 +348,19 @@ def test_assignment_is_the_minimum_cost_assignment() -> None:
             best = cost[rows, cols].sum()
             assert cost[np.arange(n), mine].sum() == pytest.approx(best, rel=1e-14)
     assert conflicts >= 3  # the fallback ran
+    # the Hungarian completion: one column cheapest for many rows, skewed costs, and
+    # few conflicts in a well-tracked step (a near-diagonal cost with two swapped rows)
+    for trial in range(300):
+        n = int(rng.integers(2, 50))
+        cost = rng.random((n, n)) ** (1, 4, 12)[trial % 3]
+        if trial % 4 == 0:
+            cost[:, int(rng.integers(n))] *= 1e-3
+        elif trial % 4 == 1:
+            cost = cost + 10.0 * (1.0 - np.eye(n))
+            i = int(rng.integers(n - 1))
+            cost[i + 1, i] = cost[i, i] - 1e-3
+        rows, cols = scipy.optimize.linear_sum_assignment(cost)
+        assert np.array_equal(assignment(cost), cols[np.argsort(rows)]), trial
 
 
 def test_an_onset_followed_far_onto_the_unreduced_matrices_lists_no_truncated_crossings() -> None:

@@ -15,6 +15,7 @@ import scipy.optimize
 from conftest import AN1_LEVEL, PROBLEMS
 
 from mdo.aeroelastic.flutter import (
+    FLUTTER_MODES,
     ROUNDOFF,
     TRUNCATION_RTOL,
     Aeroelastic,
@@ -44,7 +45,7 @@ def an1() -> tuple[Aeroelastic, Aeroelastic, FlutterResult]:
     job = load_problem(PROBLEMS / "an1.toml", AN1_LEVEL)
     model = build_structural_model(job.aircraft, job.flight)
     reduced, full = aeroelastic(model), aeroelastic(model, None, None)
-    assert (reduced.size, full.size) == (66, 162)
+    assert (reduced.size, full.size) == (2 * FLUTTER_MODES + 2, 162)
     q = grid(job.flight.q_max, job.flight.q_points)
     res = flutter_search(reduced, q, omega_scale(job.aircraft), lambda_a_per_q(job.aircraft))
     assert res.q_flutter is not None

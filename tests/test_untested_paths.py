@@ -168,7 +168,7 @@ def test_mdo_run_writes_the_documented_files_and_a_consistent_report(
 
     # the optimum: converged, verified (first onset = NLP bound), on the budget,
     # confirmed on the next finer level (measured: 7.4751906004 -> 7.9075819528
-    # lbf/in^2, on the budget to 2.7e-12; 7.851549313 on tensor 5x10+edge, 0.714 %;
+    # lbf/in^2, on the budget to 2.7e-12; 7.851541236 on tensor 5x10+edge, 0.714 %;
     # the flutter search repeats to ~1e-12, the change amplifies that by q / dq = 140)
     assert s["status"] == "converged" and s["reason"] == ""
     assert s["solver_status"] == "Solve_Succeeded"
@@ -187,8 +187,8 @@ def test_mdo_run_writes_the_documented_files_and_a_consistent_report(
     assert d["relative_change"] == pytest.approx(
         abs(d["q_flutter_finer"] - after) / d["q_flutter_finer"]
     )
-    assert d["q_flutter_finer"] == pytest.approx(7.851549313, rel=1e-8)
-    assert d["relative_change"] == pytest.approx(7.1365074e-3, rel=1e-6)
+    assert d["q_flutter_finer"] == pytest.approx(7.851541236, rel=1e-8)
+    assert d["relative_change"] == pytest.approx(7.1375435e-3, rel=1e-6)
     assert s["error_estimate"]["q_flutter"] == d["relative_change"]
 
     # report.txt is report() of summary.json, and its key lines carry summary.json's values

@@ -158,6 +158,29 @@ class Aeroelastic:
         lam = np.delete(lam, np.argmin(np.abs(lam)))
         return lam[np.lexsort((-lam.real, -lam.imag))]
 
+    @cached_property
+    def _scales(self) -> list[tuple[float, np.ndarray]]:
+        """(q, d) of the balancings ``balanced`` has made (filled as it goes)."""
+        return []
+
+    def balanced(self, q: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(A, dA/dq, B, d): the state matrix at q and B = D^-1 A D, D = diag(d).
+
+        d is the diagonal balancing (``_balance``, LAPACK dgebal) of A at this q or at
+        an earlier one within BALANCE_REUSE of it: any diagonal similarity keeps the
+        eigenvalues, and near the q it was made for it keeps the entries of like size,
+        so the shifted inverse iterations of a crossing's refinement (a dozen calls
+        within a few per cent of one q) balance once instead of every time (dgebal is
+        O(n^2) a sweep: 21 ms at order 1152, the 576-function plates).
+        """
+        A, dA = self.state_matrix(q)
+        for q0, d in self._scales:
+            if abs(q - q0) <= BALANCE_REUSE * max(abs(q0), abs(q)):
+                return A, dA, (A / d[:, None]) * d[None, :], d
+        B, d = _balance(A)
+        self._scales.append((q, d))
+        return A, dA, B, d
+
     def quadratic(self, q: float) -> Quadratic:
         """T(lambda) = lambda^2 M + lambda (q/U) H + K_c + q K_A at dynamic pressure q."""
         return Quadratic(self.M, (q / self.U) * self.H, self.Kc + q * self.KA)
@@ -346,6 +369,9 @@ INVERSE_ITERATION_FROM = 100
 #: Inverse iterations before ``eigenvalue_near`` falls back to all eigenvalues.
 INVERSE_ITERATIONS = 30
 
+#: Relative distance in q within which ``Aeroelastic.balanced`` reuses a balancing.
+BALANCE_REUSE = 0.25
+
 
 def _balance(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(B, d): B = D^-1 A D, D = diag(d), the diagonal balancing of LAPACK dgebal.
@@ -429,7 +455,11 @@ def inverse_iteration(A: np.ndarray, guess: complex) -> complex | None:
     more than INVERSE_ITERATIONS steps (two nearly equidistant eigenvalues) or the
     shifted matrix is singular to working precision.
     """
-    B, _ = _balance(A)
+    return _balanced_inverse_iteration(_balance(A)[0], guess)
+
+
+def _balanced_inverse_iteration(B: np.ndarray, guess: complex) -> complex | None:
+    """``inverse_iteration`` on an already balanced matrix B."""
     lu = _shifted_lu(B, guess)
     if lu is None:
         return None
@@ -450,7 +480,9 @@ def root_near(
     ``guess``, and d lambda / dq = u^H D^-1 A_1 D v / (u^H v). The iteration starts
     from ``start`` (the vectors a previous call returned, at a nearby q: one or two
     steps then suffice) or the fixed seeded vector. When it does not converge, all
-    roots (``solve_roots``) give the nearest one.
+    roots (``solve_roots``) give the nearest one. Large state matrices (order >=
+    INVERSE_ITERATION_FROM) first refine an oscillatory guess on T(lambda) itself
+    (``_root_on_t``), as ``eigenvalue_near`` does.
 
     Returns
     -------
@@ -459,9 +491,14 @@ def root_near(
     vectors : tuple of np.ndarray or None
         (v, u) to start the next call from; None after the fallback.
     """
-    A, dA = ae.state_matrix(q)
+    if ae.size >= INVERSE_ITERATION_FROM and _oscillatory(guess):
+        on_t = _root_on_t(ae, q, guess, start)
+        if on_t is not None:
+            return on_t
+    A, dA, B, scale = ae.balanced(q)
     _check(A, q)
-    B, scale = _balance(A)
+    if start is not None and start[0].size != B.shape[0]:
+        start = None  # vectors of T(lambda) (``_root_on_t``), not of the state matrix
     lu = _shifted_lu(B, guess)
     if lu is not None:
         tol = _residual_tolerance(B)
@@ -477,11 +514,41 @@ def root_near(
     return complex(roots.lam[j]), complex(roots.dlam_dq[j]), None
 
 
+def _root_on_t(
+    ae: Aeroelastic, q: float, guess: complex, start: tuple[np.ndarray, np.ndarray] | None
+) -> tuple[complex, complex, tuple[np.ndarray, np.ndarray]] | None:
+    """``root_near`` on T(lambda) itself (``Quadratic.refine``: one factorisation of order
+    m instead of the state matrix's 2m), or None when the root is not within NEAR_GUESS.
+
+    With the right and left null vectors a, b of T(lambda) = lambda^2 M +
+    lambda (q/U) H + K_c + q K_A,
+    d lambda / dq = -b^H (lambda H / U + K_A) a / b^H (2 lambda M + (q/U) H) a.
+    ``start`` (vectors of an earlier call, of order m) starts the iteration.
+    """
+    m = ae.M.shape[0]
+    a0 = start[0] if start is not None and start[0].size == m else _seeded_start(m)
+    got = ae.quadratic(q).refine(guess, a0)
+    if got is None or abs(got.lam - guess) > NEAR_GUESS * abs(guess):
+        return None
+    lam, a, b = got.lam, got.right, got.left
+    Ha = ae.H @ a
+    dlam = -np.vdot(b, (lam / ae.U) * Ha + ae.KA @ a) / np.vdot(
+        b, 2.0 * lam * (ae.M @ a) + (q / ae.U) * Ha
+    )
+    return complex(lam), complex(dlam), (a, b)
+
+
 #: A guess counts as oscillatory (``eigenvalue_near`` may refine it on T(lambda)) when its
 #: imaginary part is at least this fraction of its modulus; the root found there counts
 #: when it lies within NEAR_GUESS of the guess (relative), else the state matrix decides.
 OSCILLATORY = 1e-2
 NEAR_GUESS = 1e-2
+
+
+def _oscillatory(guess: complex) -> bool:
+    """Whether a guess is oscillatory (Im at least OSCILLATORY of |guess|, not zero)."""
+    g = complex(guess)
+    return g != 0.0 and abs(g.imag) >= OSCILLATORY * abs(g)
 
 
 def _refined_near(T: Quadratic, guess: complex, start: np.ndarray) -> complex | None:
@@ -505,11 +572,11 @@ def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
     A, _ = ae.state_matrix(q)
     _check(A, q)
     if A.shape[0] >= INVERSE_ITERATION_FROM:
-        if abs(complex(guess).imag) >= OSCILLATORY * abs(guess):
+        if _oscillatory(guess):
             got = _refined_near(ae.quadratic(q), guess, _seeded_start(ae.M.shape[0]))
             if got is not None:
                 return got
-        lam_near = inverse_iteration(A, guess)
+        lam_near = _balanced_inverse_iteration(ae.balanced(q)[2], guess)
         if lam_near is not None:
             return lam_near
     try:
@@ -618,18 +685,68 @@ def assignment(cost: np.ndarray) -> np.ndarray:
 
     When every row's cheapest column is a different one, that choice is the
     minimum (each row pays its own lower bound) and no search is needed, which
-    is every step of a well-resolved sweep. Otherwise SciPy's
-    ``linear_sum_assignment`` decides; it is imported here, on first need, because
-    ``scipy.optimize`` costs a quarter of a second to import (the command line's
-    startup).
+    is every step of a well-resolved sweep. Otherwise the rows that share a
+    cheapest column are added by the Hungarian method (``_augment``) to the
+    others' choice, which already is a minimum-cost matching of those rows with
+    the row minima as dual values. (SciPy's ``linear_sum_assignment`` gives the
+    same assignment, ``tests/test_flutter.py`` checks it, but ``scipy.optimize``
+    costs a quarter of a second to import, the command line's startup, and a
+    sweep on the 24-mode reduction meets a few conflicts.)
     """
     cols = np.argmin(cost, axis=1)
     if np.unique(cols).size == cols.size:
         return cols
-    import scipy.optimize
+    n = cost.shape[0]
+    # column j + 1 of the padded arrays is column j; index 0 is the method's free slot
+    row_of = np.zeros(n + 1, dtype=int)  # 1 + the row matched to each column, 0 if none
+    unmatched = []
+    for i, j in enumerate(cols):
+        if row_of[j + 1] == 0:
+            row_of[j + 1] = i + 1
+        else:
+            unmatched.append(i)
+    u = np.concatenate([[0.0], cost.min(axis=1)])  # row duals (padded)
+    v = np.zeros(n + 1)  # column duals
+    padded = np.zeros((n + 1, n + 1))
+    padded[1:, 1:] = cost
+    for i in unmatched:
+        _augment(padded, u, v, row_of, i + 1)
+    out = np.empty(n, dtype=int)
+    out[row_of[1:] - 1] = np.arange(n)
+    return out
 
-    rows, cols = scipy.optimize.linear_sum_assignment(cost)
-    return cols[np.argsort(rows)]
+
+def _augment(a: np.ndarray, u: np.ndarray, v: np.ndarray, row_of: np.ndarray, i: int) -> None:
+    """Match row i (1-based) by a shortest augmenting path of the Hungarian method
+    (Kuhn-Munkres with potentials, O(n^2) for the row), keeping the duals u, v feasible
+    and every matched pair tight; ``row_of`` and the duals are updated in place."""
+    n1 = a.shape[0]
+    row_of[0] = i
+    j0 = 0
+    minv = np.full(n1, np.inf)
+    way = np.zeros(n1, dtype=int)
+    used = np.zeros(n1, dtype=bool)
+    while True:
+        used[j0] = True
+        i0 = row_of[j0]
+        free = ~used
+        free[0] = False
+        cur = a[i0] - u[i0] - v
+        better = free & (cur < minv)
+        minv[better] = cur[better]
+        way[better] = j0
+        j1 = int(np.flatnonzero(free)[np.argmin(minv[free])])
+        delta = minv[j1]
+        u[row_of[used]] += delta
+        v[used] -= delta
+        minv[~used] -= delta
+        j0 = j1
+        if row_of[j0] == 0:
+            break
+    while j0:
+        j1 = way[j0]
+        row_of[j0] = row_of[j1]
+        j0 = j1
 
 
 #: An assignment whose worst pair costs more than this is retried on a halved step.
@@ -806,6 +923,10 @@ def refine_crossing(
     xtol = 1e-14 * max(abs(qb), 1.0)
     t = fa / (fa - fb)
     q, guess = qa + t * (qb - qa), la + t * (lb - la)
+    if shift == 0.0 and not ae.free and _is_real(la) and _is_real(lb):
+        q_static = static_crossing(ae, q, min(qa, qb), max(qa, qb))
+        if q_static is not None:
+            return q_static, 0j
     start: tuple[np.ndarray, np.ndarray] | None = None
     step_old = step = abs(qb - qa)
     for _ in range(REFINE_STEPS):
@@ -827,6 +948,47 @@ def refine_crossing(
     raise AnalysisError(
         f"damping crossing between q = {qa:g} and {qb:g} not resolved in {REFINE_STEPS} steps"
     )
+
+
+def _is_real(lam: complex) -> bool:
+    """A real root: no imaginary part beyond the round-off of one of order |Re lambda|."""
+    return abs(lam.imag) <= REAL_ROOT * abs(lam.real)
+
+
+#: |Im lambda| / |Re lambda| up to which ``refine_crossing`` takes a root for a real one.
+REAL_ROOT = 1e-6
+
+
+def static_crossing(ae: Aeroelastic, q0: float, lo: float, hi: float) -> float | None:
+    """The q in [lo, hi] where a real root of a clamped wing passes through zero, or None.
+
+    A real root crosses the imaginary axis at lambda = 0, where T(0) = K_c + q K_A is
+    singular: q is a real eigenvalue of K_c x = -q K_A x (static divergence). Inverse
+    iteration from the shift q0 (one real factorisation of order m, against a complex
+    one of the state matrix's 2m for each Newton step of ``refine_crossing``):
+    y = (K_c + q0 K_A)^-1 K_A x = x / (q0 - q) for the eigenvector, so the iterates
+    converge to the eigenvalue nearest q0, at the rate |q - q0| / |q' - q0| (q' the
+    next nearest). None when it does not settle to 1e-14 q in INVERSE_ITERATIONS steps
+    (the nearest eigenvalue is complex, or two are nearly as near), or settles outside
+    [lo, hi]: ``refine_crossing`` then iterates on the root itself.
+    """
+    try:
+        lu = scipy.linalg.lu_factor(ae.Kc + q0 * ae.KA, check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    x = _seeded_start(ae.M.shape[0]).real.copy()
+    q_last = math.inf
+    for _ in range(INVERSE_ITERATIONS):
+        y = scipy.linalg.lu_solve(lu, ae.KA @ x, check_finite=False)
+        nu = float(x @ y) / float(x @ x)
+        size = float(np.linalg.norm(y))
+        if not (np.isfinite(nu) and nu != 0.0 and np.isfinite(size) and size > 0.0):
+            return None
+        q, x = q0 - 1.0 / nu, y / size
+        if abs(q - q_last) <= 1e-14 * abs(q):
+            return float(q) if lo <= q <= hi else None
+        q_last = q
+    return None
 
 
 def _hermite_peak(ra: float, rb: float, da: float, db: float) -> float:
@@ -1565,7 +1727,7 @@ def flutter_search(
 
 
 #: Elastic modes kept by the modal reduction of the flutter matrices.
-FLUTTER_MODES = 32
+FLUTTER_MODES = 24
 
 #: Order up to which ``modal_reduction`` computes all modes (LAPACK dsygvd) and keeps
 #: the first: measured (one BLAS thread, 32 modes) 0.70 against 1.21 ms for the subset
@@ -1658,8 +1820,7 @@ def truncation_confirmed(full: Aeroelastic, res: FlutterResult) -> bool:
         onset = next(c for c in res.crossings if c.kind == "onset")
         if not eigenvalue_near(full, q * (1.0 + TRUNCATION_RTOL), onset.lam).real > 0.0:
             return False
-        B, _ = _balance(A)
-        bound = ROUNDOFF * np.linalg.norm(B, 1)
+        bound = ROUNDOFF * np.linalg.norm(full.balanced(q_lo)[2], 1)
         if eigenvalue_near(full, q_lo, onset.lam).real > bound:
             return False
     lam = scipy.linalg.eigvals(A, check_finite=False)
@@ -1682,6 +1843,41 @@ TRUNCATION_FOLLOW = 0.2
 TRUNCATION_TRUSTED = 0.0128
 
 
+def _followed_crossing(
+    full: Aeroelastic, q_r: float, lam_r: complex, limit: float, onset: bool = True
+) -> tuple[float, complex, bool] | None:
+    """The crossing of the reduced search at (q_r, lam_r) on the unreduced matrices.
+
+    The root nearest lam_r at q_r (``eigenvalue_near``) is continued in steps doubling
+    from TRUNCATION_RTOL of q_r, towards the side where the crossing lies (lower q for
+    an ``onset`` when the root is unstable at q_r, for a restabilisation when it is
+    stable there), until its
+    damping changes sign within ``limit`` (relative) of q_r, and ``refine_crossing``
+    refines the sign change. A real root of a clamped wing goes to ``static_crossing``
+    first (the divergence q nearest q_r, within ``limit``). Returns (q, lambda, up):
+    up when the root is unstable above q; None when there is no sign change.
+    """
+    if not full.free and (lam_r == 0.0 or _is_real(lam_r)):
+        q_static = static_crossing(full, q_r, q_r * (1.0 - limit), q_r * (1.0 + limit))
+        if q_static is not None:
+            above = eigenvalue_near(full, q_static * (1.0 + TRUNCATION_RTOL), 0j)
+            return q_static, 0j, above.real > 0.0
+    la = eigenvalue_near(full, q_r, lam_r)
+    direction = -1.0 if (la.real > 0.0) == onset else 1.0
+    qa, step, slope = q_r, TRUNCATION_RTOL, 0j
+    while True:
+        if step > limit:
+            return None
+        qb = q_r * (1.0 + direction * step)
+        lb = eigenvalue_near(full, qb, la + slope * (qb - qa))  # the secant's prediction
+        if (lb.real > 0.0) != (la.real > 0.0):
+            break
+        qa, la, step, slope = qb, lb, 2.0 * step, (lb - la) / (qb - qa)
+    (q0, l0), (q1, l1) = sorted([(qa, la), (qb, lb)], key=lambda t: t[0])
+    q_star, lam = refine_crossing(full, q0, l0, q1, l1)
+    return q_star, lam, l1.real > 0.0
+
+
 def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None:
     """The reduced search's onset moved onto the unreduced matrices, or None.
 
@@ -1697,19 +1893,10 @@ def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None
     if q_r is None or q_r <= 0.0:
         return None
     onset = next(c for c in res.crossings if c.kind == "onset")
-    la = eigenvalue_near(full, q_r, onset.lam)
-    direction = -1.0 if la.real > 0.0 else 1.0
-    qa, step = q_r, TRUNCATION_RTOL
-    while True:
-        if step > TRUNCATION_FOLLOW:
-            return None
-        qb = q_r * (1.0 + direction * step)
-        lb = eigenvalue_near(full, qb, la)
-        if (lb.real > 0.0) != (la.real > 0.0):
-            break
-        qa, la, step = qb, lb, 2.0 * step
-    (q0, l0), (q1, l1) = sorted([(qa, la), (qb, lb)], key=lambda t: t[0])
-    q_star, lam = refine_crossing(full, q0, l0, q1, l1)
+    got = _followed_crossing(full, q_r, onset.lam, TRUNCATION_FOLLOW)
+    if got is None:
+        return None
+    q_star, lam, _ = got
     moved = _with_onset(res, onset, q_star, lam)
     if not truncation_confirmed(full, moved):
         return None
@@ -1725,6 +1912,57 @@ def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None
         moved,
         crossings=[c for c in moved.crossings if c.q <= q_star],
         notes=(*moved.notes, note),
+    )
+
+
+def _crossing_on_full(full: Aeroelastic, c: Crossing, same_branch: list[float]) -> Crossing | None:
+    """Crossing ``c`` of the reduced search refined on the unreduced matrices, or None.
+
+    ``_followed_crossing`` from (c.q, c.lam) within TRUNCATION_TRUSTED, or less where
+    another crossing of the same branch (``same_branch``: their q) lies closer; the
+    sign change it finds must go the same way (unstable above an onset, stable above
+    a restabilisation).
+    """
+    gaps = [abs(q / c.q - 1.0) for q in same_branch if q != c.q]
+    limit = min([TRUNCATION_TRUSTED, *(0.5 * g for g in gaps)])
+    try:
+        got = _followed_crossing(full, c.q, c.lam, limit, c.kind == "onset")
+    except AnalysisError:
+        return None
+    if got is None or got[2] != (c.kind == "onset"):
+        return None
+    return dataclasses.replace(c, q=got[0], lam=got[1])
+
+
+def later_crossings_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult:
+    """``res`` with the crossings above its first onset refined on the unreduced matrices
+    (``_crossing_on_full``); those they do not have, the truncation's, are left out with
+    a note.
+
+    The reduced search lists every sign change up to q_max; far above the first onset
+    the first ``FLUTTER_MODES`` modes no longer span the aerodynamic coupling, and a
+    crossing there may be the truncation's (on the forward-swept AN1, 24 modes list an
+    onset of elastic mode 10 at 1462 lbf/in^2 that neither 32 modes nor the unreduced
+    matrices have). So every q listed is the unreduced model's.
+    """
+    first = 0.0 if res.q_flutter is None else res.q_flutter
+    kept, dropped = [], []
+    for c in res.crossings:
+        if c.q <= first or c.q <= 0.0:
+            kept.append(c)
+            continue
+        same = [x.q for x in res.crossings if x.branch == c.branch]
+        moved = _crossing_on_full(full, c, same)
+        (dropped if moved is None else kept).append(c if moved is None else moved)
+    if not dropped:
+        return dataclasses.replace(res, crossings=sorted(kept, key=lambda c: c.q))
+    note = (
+        "crossings of the search on the reduced (modal) matrices that the unreduced"
+        f" model does not have within {100 * TRUNCATION_TRUSTED:.2f} % are not listed: q = "
+        + ", ".join(f"{c.q:.6g} ({c.kind}, {c.label})" for c in dropped)
+    )
+    return dataclasses.replace(
+        res, crossings=sorted(kept, key=lambda c: c.q), notes=(*res.notes, note)
     )
 
 
@@ -1776,9 +2014,15 @@ def analyse_flutter(
         if ae.basis is None:
             return res
         full = full or _aeroelastic_of(model, mats, None)
-        if truncation_confirmed(full, res):
-            return res
-        moved = onset_on_full(full, res)
-        if moved is not None:
-            return moved
+        on_full = onset_on_full(full, res) if _has_onset(res) else None
+        if on_full is None and not _has_onset(res) and truncation_confirmed(full, res):
+            on_full = res
+        if on_full is not None:
+            return later_crossings_on_full(full, on_full)
         modes = 2 * modes if 2 * modes < model.space.n_w else None
+
+
+def _has_onset(res: FlutterResult) -> bool:
+    """True when the search found a first onset at q > 0 (one the unreduced matrices
+    can refine; an instability from q = 0 involves no aerodynamics)."""
+    return res.q_flutter is not None and res.q_flutter > 0.0
