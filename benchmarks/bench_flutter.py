@@ -6,9 +6,9 @@ With BLAS pinned to one thread, prints
   selection reports (``refined_flutter``; its label is printed): the model build, the
   aeroelastic matrices (``aeroelastic``: ``model.evaluate()`` and the modal reduction), the
   search on them (``flutter_search``) and the whole ``analyse_flutter`` (matrices, search and
-  the unreduced matrices' check of the onset, ``truncation_confirmed`` / ``onset_on_full``;
-  so its q is the unreduced model's where that moved it), with the number of grid points and
-  the search's flutter q against the FE reference of ``tests/data/fe_references.json``;
+  the crossings moved onto the unreduced matrices, ``onset_on_full`` /
+  ``later_crossings_on_full``, so its q is the unreduced model's), with the number of grid
+  points and that flutter q against the FE reference of ``tests/data/fe_references.json``;
 * the whole auto procedure (``refined_flutter``: every level it computes, builds included);
 * the old baseline, ``legendre`` n = 20, measured in the same run, and the ratios
   tensor / legendre n = 20;
@@ -85,7 +85,8 @@ def measure(ac: Any, flight: Any, q_ref: float) -> dict[str, Any]:
         search_s.append(t2 - t1)
     mats, search = 1e3 * statistics.median(mats_s), 1e3 * statistics.median(search_s)
     total = _median_ms(lambda: analyse_flutter(model))
-    err = abs(res.q_flutter - q_ref) / q_ref if res.q_flutter is not None else float("inf")
+    q_full = analyse_flutter(model).q_flutter  # the unreduced model's: what is reported
+    err = abs(q_full - q_ref) / q_ref if q_full is not None else float("inf")
     return {
         "label": ac.ritz.label,
         "terms": ac.ritz.terms,
@@ -94,7 +95,7 @@ def measure(ac: Any, flight: Any, q_ref: float) -> dict[str, Any]:
         "search": search,
         "total": total,
         "points": len(res.sweep.q),
-        "q": res.q_flutter,
+        "q": q_full,
         "mechanism": res.mechanism,
         "error": err,
     }
@@ -130,8 +131,9 @@ def main() -> None:
     summary = []
     with threadpool_limits(limits=1, user_api="blas"):
         print(
-            "single analysis (total = analyse_flutter = matrices + search + the unreduced"
-            " matrices' check of the onset; q err of the search against FE)"
+            "single analysis (total = analyse_flutter = matrices + search on the reduced"
+            " matrices + the crossings moved onto the unreduced ones; q_flutter and q err are"
+            " analyse_flutter's, against FE)"
         )
         print(head)
         for name in PROBLEMS:

@@ -366,6 +366,13 @@ def solve_roots(ae: Aeroelastic, q: float) -> Roots:
 #: guess but slower with a poor one, so the QR algorithm is kept there.
 INVERSE_ITERATION_FROM = 100
 
+#: State-matrix order from which ``eigenvalue_near`` and ``root_near`` first refine an
+#: oscillatory guess on T(lambda) (``quadratic.Quadratic.refine``, order m = about half):
+#: at the order 96 of the strip's unreduced check a refinement takes about 0.1 ms against
+#: 1.6 ms for all eigenvalues; below it (the 24-mode reductions, order 48-50) the
+#: reduced searches keep the QR algorithm.
+T_REFINE_FROM = 64
+
 #: Inverse iterations before ``eigenvalue_near`` falls back to all eigenvalues.
 INVERSE_ITERATIONS = 30
 
@@ -480,8 +487,8 @@ def root_near(
     ``guess``, and d lambda / dq = u^H D^-1 A_1 D v / (u^H v). The iteration starts
     from ``start`` (the vectors a previous call returned, at a nearby q: one or two
     steps then suffice) or the fixed seeded vector. When it does not converge, all
-    roots (``solve_roots``) give the nearest one. Large state matrices (order >=
-    INVERSE_ITERATION_FROM) first refine an oscillatory guess on T(lambda) itself
+    roots (``solve_roots``) give the nearest one. State matrices of order >=
+    T_REFINE_FROM first refine an oscillatory guess on T(lambda) itself
     (``_root_on_t``), as ``eigenvalue_near`` does.
 
     Returns
@@ -491,7 +498,7 @@ def root_near(
     vectors : tuple of np.ndarray or None
         (v, u) to start the next call from; None after the fallback.
     """
-    if ae.size >= INVERSE_ITERATION_FROM and _oscillatory(guess):
+    if ae.size >= T_REFINE_FROM and _oscillatory(guess):
         on_t = _root_on_t(ae, q, guess, start)
         if on_t is not None:
             return on_t
@@ -563,19 +570,19 @@ def _refined_near(T: Quadratic, guess: complex, start: np.ndarray) -> complex | 
 def eigenvalue_near(ae: Aeroelastic, q: float, guess: complex) -> complex:
     """The root at q closest to ``guess`` (eigenvalues only: the cheap refinement path).
 
-    Large state matrices (order >= INVERSE_ITERATION_FROM) first refine an oscillatory
-    guess on T(lambda) itself (``quadratic.Quadratic.refine``: one factorisation of
-    order m instead of the state matrix's 2m; the climb root at zero and a static
-    root near it are left to the state matrix), then try ``inverse_iteration``;
-    otherwise, and when neither converges, all eigenvalues.
+    State matrices of order >= T_REFINE_FROM first refine an oscillatory guess on
+    T(lambda) itself (``quadratic.Quadratic.refine``: one factorisation of order m
+    instead of the state matrix's 2m; the climb root at zero and a static root near it
+    are left to the state matrix); from INVERSE_ITERATION_FROM they then try
+    ``inverse_iteration``; otherwise, and when neither converges, all eigenvalues.
     """
     A, _ = ae.state_matrix(q)
     _check(A, q)
+    if A.shape[0] >= T_REFINE_FROM and _oscillatory(guess):
+        got = _refined_near(ae.quadratic(q), guess, _seeded_start(ae.M.shape[0]))
+        if got is not None:
+            return got
     if A.shape[0] >= INVERSE_ITERATION_FROM:
-        if _oscillatory(guess):
-            got = _refined_near(ae.quadratic(q), guess, _seeded_start(ae.M.shape[0]))
-            if got is not None:
-                return got
         lam_near = _balanced_inverse_iteration(ae.balanced(q)[2], guess)
         if lam_near is not None:
             return lam_near
