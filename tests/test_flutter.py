@@ -21,10 +21,13 @@ from mdo.aeroelastic.flutter import (
     flutter_search,
     grid,
     solve_roots,
+    static_crossing,
     track,
 )
 from mdo.problem import load_problem
+from mdo.refinement import refined_flutter
 from mdo.run import prepare
+from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import build_structural_model
 from mdo.structure.modes import free_vibration
 from mdo.studies.regression import reference_path
@@ -377,3 +380,50 @@ def test_an_onset_followed_far_onto_the_unreduced_matrices_lists_no_truncated_cr
     assert [c.kind for c in res.crossings] == ["onset"]
     assert any("not listed" in n and "% from the unreduced" in n for n in res.notes)
     assert res.q_flutter == pytest.approx(ref["q_flutter"], rel=1e-9)
+
+
+def test_every_listed_crossing_is_a_sign_change_of_the_unreduced_model() -> None:
+    """The forward-swept AN1 at its default level: the 24-mode search lists an onset of
+    elastic mode 10 near 1462 lbf/in^2 that the unreduced matrices do not have; it is left
+    out with a note, and every crossing listed is where a root of the unreduced state
+    matrix changes sign, the way its kind says (all eigenvalues, 1e-7 either side)."""
+    problem = load_problem(PROBLEMS / "paper" / "an1_forward.toml")
+    model = refined_flutter(problem.aircraft, problem.flight).model
+    reduced = aeroelastic(model)
+    assert reduced.basis is not None
+    q = grid(problem.flight.q_max, problem.flight.q_points)
+    searched = flutter_search(
+        reduced, q, omega_scale(problem.aircraft), lambda_a_per_q(problem.aircraft)
+    )
+    assert any(abs(c.q / 1462.19 - 1.0) < 1e-3 for c in searched.crossings)
+    res = analyse_flutter(model)
+    assert not any(abs(c.q / 1462.19 - 1.0) < 1e-2 for c in res.crossings)
+    assert any("1462.19 (onset, elastic mode 10)" in n for n in res.notes)
+    full = aeroelastic(model, modes=None)
+    later = [c for c in res.crossings if c.q > 0.0]
+    assert later
+    for c in later:
+        below, above = (
+            scipy.linalg.eigvals(full.state_matrix(c.q * f)[0]) for f in (1 - 1e-7, 1 + 1e-7)
+        )
+        lo, hi = (r[np.argmin(np.abs(r - c.lam))].real for r in (below, above))
+        assert (lo < 0.0 < hi) if c.kind == "onset" else (hi < 0.0 < lo), c
+
+
+def test_static_crossing_is_the_divergence_eigenvalue() -> None:
+    """A clamped wing's divergence onset (``static_crossing``) is the smallest positive real
+    eigenvalue q of K_c x = -q K_A x of the unreduced matrices (QZ, scipy.linalg.eigvals)."""
+    problem = load_problem(PROBLEMS / "is1_clamped_divergence.toml")
+    model = build_structural_model(problem.aircraft, problem.flight)
+    res = analyse_flutter(model)
+    assert res.mechanism == "divergence"
+    mats = model.evaluate()
+    q = scipy.linalg.eigvals(mats["Kc"], -mats["KA"])
+    real = q[np.isfinite(q) & (np.abs(q.imag) <= 1e-9 * np.abs(q)) & (q.real > 0.0)].real
+    assert res.q_flutter == pytest.approx(real.min(), rel=1e-10)
+    full = aeroelastic(model, modes=None)
+    q_f = res.q_flutter
+    got = static_crossing(full, 1.001 * q_f, 0.99 * q_f, 1.01 * q_f)
+    assert got == pytest.approx(q_f, rel=1e-12)
+    # nothing in a bracket without a divergence eigenvalue
+    assert static_crossing(full, 0.5 * q_f, 0.4 * q_f, 0.6 * q_f) is None
