@@ -13,6 +13,7 @@ import scipy.linalg
 import scipy.optimize
 from conftest import PROBLEMS, ROOT
 
+import mdo.aeroelastic.flutter as fl
 from mdo.aeroelastic.flutter import (
     Aeroelastic,
     aeroelastic,
@@ -382,14 +383,16 @@ def test_an_onset_followed_far_onto_the_unreduced_matrices_lists_no_truncated_cr
     assert res.q_flutter == pytest.approx(ref["q_flutter"], rel=1e-9)
 
 
-def test_every_listed_crossing_is_a_sign_change_of_the_unreduced_model() -> None:
-    """The forward-swept AN1 at its default level: the 24-mode search lists an onset of
-    elastic mode 10 near 1462 lbf/in^2 that the unreduced matrices do not have; it is left
-    out with a note, and every crossing listed is where a root of the unreduced state
-    matrix changes sign, the way its kind says (all eigenvalues, 1e-7 either side)."""
+def test_every_listed_crossing_is_a_sign_change_of_the_unreduced_model(monkeypatch) -> None:
+    """The forward-swept AN1 at its default level, searched on 24 modes (a truncation with
+    an artefact): the reduced search lists an onset of elastic mode 10 near 1462 lbf/in^2
+    that the unreduced matrices do not have; it is left out with a note, and every crossing
+    listed is where a root of the unreduced state matrix changes sign, the way its kind
+    says (all eigenvalues, 1e-7 either side)."""
+    monkeypatch.setattr(fl, "FLUTTER_MODES", 24)
     problem = load_problem(PROBLEMS / "paper" / "an1_forward.toml")
     model = refined_flutter(problem.aircraft, problem.flight).model
-    reduced = aeroelastic(model)
+    reduced = aeroelastic(model, modes=24)
     assert reduced.basis is not None
     q = grid(problem.flight.q_max, problem.flight.q_points)
     searched = flutter_search(

@@ -369,9 +369,9 @@ INVERSE_ITERATION_FROM = 100
 #: State-matrix order from which ``eigenvalue_near`` and ``root_near`` first refine an
 #: oscillatory guess on T(lambda) (``quadratic.Quadratic.refine``, order m = about half):
 #: at the order 96 of the strip's unreduced check a refinement takes about 0.1 ms against
-#: 1.6 ms for all eigenvalues; below it (the 24-mode reductions, order 48-50) the
+#: 1.6 ms for all eigenvalues; below it (the 32-mode reductions, order 64-67) the
 #: reduced searches keep the QR algorithm.
-T_REFINE_FROM = 64
+T_REFINE_FROM = 72
 
 #: Inverse iterations before ``eigenvalue_near`` falls back to all eigenvalues.
 INVERSE_ITERATIONS = 30
@@ -697,8 +697,8 @@ def assignment(cost: np.ndarray) -> np.ndarray:
     others' choice, which already is a minimum-cost matching of those rows with
     the row minima as dual values. (SciPy's ``linear_sum_assignment`` gives the
     same assignment, ``tests/test_flutter.py`` checks it, but ``scipy.optimize``
-    costs a quarter of a second to import, the command line's startup, and a
-    sweep on the 24-mode reduction meets a few conflicts.)
+    costs a quarter of a second to import, the command line's startup, and some
+    sweeps meet a few conflicts.)
     """
     cols = np.argmin(cost, axis=1)
     if np.unique(cols).size == cols.size:
@@ -1733,8 +1733,12 @@ def flutter_search(
     )
 
 
-#: Elastic modes kept by the modal reduction of the flutter matrices.
-FLUTTER_MODES = 24
+#: Elastic modes kept by the modal reduction of the flutter matrices. Fewer are not safe:
+#: on OR1 with the tailoring ply at 15 deg (tensor 12x15+edge) the unreduced model has a
+#: body-freedom onset at 67.53 lbf/in^2 that restabilises 0.8 % later; 32 modes find it
+#: (67.52), 24 modes do not (their first onset is the bending-torsion one at 142.7, and no
+#: check of the unreduced matrices near that onset can see the window below it).
+FLUTTER_MODES = 32
 
 #: Order up to which ``modal_reduction`` computes all modes (LAPACK dsygvd) and keeps
 #: the first: measured (one BLAS thread, 32 modes) 0.70 against 1.21 ms for the subset
@@ -1850,6 +1854,14 @@ TRUNCATION_FOLLOW = 0.2
 TRUNCATION_TRUSTED = 0.0128
 
 
+def _farthest_step(limit: float) -> float:
+    """The farthest relative step of ``_followed_crossing`` within ``limit``."""
+    step = TRUNCATION_RTOL
+    while 2.0 * step <= limit:
+        step *= 2.0
+    return step
+
+
 def _followed_crossing(
     full: Aeroelastic, q_r: float, lam_r: complex, limit: float, onset: bool = True
 ) -> tuple[float, complex, bool] | None:
@@ -1925,13 +1937,14 @@ def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None
 def _crossing_on_full(full: Aeroelastic, c: Crossing, same_branch: list[float]) -> Crossing | None:
     """Crossing ``c`` of the reduced search refined on the unreduced matrices, or None.
 
-    ``_followed_crossing`` from (c.q, c.lam) within TRUNCATION_TRUSTED, or less where
-    another crossing of the same branch (``same_branch``: their q) lies closer; the
+    ``_followed_crossing`` from (c.q, c.lam) within TRUNCATION_FOLLOW (as the first
+    onset), or less where another crossing of the same branch (``same_branch``: their
+    q) lies closer; the
     sign change it finds must go the same way (unstable above an onset, stable above
     a restabilisation).
     """
     gaps = [abs(q / c.q - 1.0) for q in same_branch if q != c.q]
-    limit = min([TRUNCATION_TRUSTED, *(0.5 * g for g in gaps)])
+    limit = min([TRUNCATION_FOLLOW, *(0.5 * g for g in gaps)])
     try:
         got = _followed_crossing(full, c.q, c.lam, limit, c.kind == "onset")
     except AnalysisError:
@@ -1948,9 +1961,11 @@ def later_crossings_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterRes
 
     The reduced search lists every sign change up to q_max; far above the first onset
     the first ``FLUTTER_MODES`` modes no longer span the aerodynamic coupling, and a
-    crossing there may be the truncation's (on the forward-swept AN1, 24 modes list an
-    onset of elastic mode 10 at 1462 lbf/in^2 that neither 32 modes nor the unreduced
-    matrices have). So every q listed is the unreduced model's.
+    crossing there may be the truncation's (on a 15 % perturbation of the AN1 tailoring
+    optimum, 130 w functions searched to 2250 lbf/in^2, 32 modes list onsets of elastic
+    modes 18, 24 and 17 at 1391-1996 lbf/in^2 that the unreduced matrices do not have;
+    24 modes list one of elastic mode 10 at 1462 on the forward-swept AN1). So every q
+    listed is the unreduced model's.
     """
     first = 0.0 if res.q_flutter is None else res.q_flutter
     kept, dropped = [], []
@@ -1965,8 +1980,8 @@ def later_crossings_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterRes
         return dataclasses.replace(res, crossings=sorted(kept, key=lambda c: c.q))
     note = (
         "crossings of the search on the reduced (modal) matrices that the unreduced"
-        f" model does not have within {100 * TRUNCATION_TRUSTED:.2f} % are not listed: q = "
-        + ", ".join(f"{c.q:.6g} ({c.kind}, {c.label})" for c in dropped)
+        f" model does not have (followed up to {100 * _farthest_step(TRUNCATION_FOLLOW):.2f} %)"
+        " are not listed: q = " + ", ".join(f"{c.q:.6g} ({c.kind}, {c.label})" for c in dropped)
     )
     return dataclasses.replace(
         res, crossings=sorted(kept, key=lambda c: c.q), notes=(*res.notes, note)
@@ -1995,13 +2010,14 @@ def analyse_flutter(
 ) -> FlutterResult:
     """Full flutter search of a design from q = 0 to q_max (default: the flight condition's).
 
-    The search runs on the first ``FLUTTER_MODES`` wing modes; the unreduced
-    matrices then confirm the onset (``truncation_confirmed``). When they do
-    not, the onset is followed onto them (``onset_on_full``: within 10 %), and
-    failing that the basis is doubled and the search repeats (all w functions
-    at the end). At high dynamic pressure the aerodynamic stiffness couples
-    many modes: on the committed AN1 tailoring optimum (lambda_a 280) 32 modes
-    put the onset 2.6 % high, and it is followed.
+    The search runs on the first ``FLUTTER_MODES`` wing modes; its onset is then
+    followed onto the unreduced matrices (``onset_on_full``: within 10 %), which
+    must confirm it (``truncation_confirmed``), and so is each later crossing
+    (``later_crossings_on_full``), so every q reported is the unreduced model's.
+    When the onset cannot be followed, the basis doubles and the search repeats
+    (all w functions at the end). At high dynamic pressure the aerodynamic
+    stiffness couples many modes: on the committed AN1 tailoring optimum
+    (lambda_a 280) 32 modes put the onset 2.6 % high, and it is followed.
     """
     mats = _flutter_matrices(model, p)  # once: the reduced and the full matrices share it
     flight = model.flight

@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from mdo.aeroelastic.flutter import Aeroelastic, reduction
+from mdo.aeroelastic.flutter import FLUTTER_MODES, Aeroelastic, reduction
 from mdo.aeroelastic.quadratic import start_vector
 from mdo.optimization.adjoint import Sensitivity, Tables, tables
 from mdo.optimization.design import DesignSpace
@@ -66,14 +66,6 @@ class DampingSpec:
 
 #: Roots per damping constraint among which the least damped are chosen (lowest |lambda|).
 CANDIDATES_PER_MODE = 3
-
-#: Root-clamped wing modes of the reduction the damping levels choose their candidates
-#: from (``least_damped``). More than the flutter search's ``FLUTTER_MODES``: the chosen
-#: roots are refined on the full matrices from the reduction's values and must lie within
-#: FAR_FROM_GUESS of them, which 32 modes meet at the optimizer's high q (the reduction
-#: 0.5-1.8 % off on an AN1 cap design) where fewer would send more levels to all
-#: eigenvalues.
-CANDIDATE_MODES = 32
 
 
 def _unpack(v: np.ndarray, m: int) -> tuple[np.ndarray, ...]:
@@ -134,8 +126,8 @@ def least_damped(
     would constrain modes far above any flutter mechanism (with eigenvalue
     derivatives that lose their accuracy at |lambda| ~ 10^3 omega_ref).
 
-    With ``reduce`` (and more wing functions than ``CANDIDATE_MODES``) the candidates
-    come from a modal reduction on that many modes, and the K + GUARD least
+    With ``reduce`` (and more wing functions than ``FLUTTER_MODES``) the candidates
+    come from the modal reduction the flutter search uses, and the K + GUARD least
     damped of them are refined to roots of the full matrices by residual inverse
     iteration (``mdo.aeroelastic.quadratic``: one factorisation of order m each, against
     all eigenvalues of the state matrix of order 2m), with their derivative vectors.
@@ -145,7 +137,7 @@ def least_damped(
     matrix, as is every level without ``reduce``.
     """
     ae = Aeroelastic(M, Kc, KA, H, spec.airspeed, spec.free)
-    reduced = reduction(ae, CANDIDATE_MODES) if reduce else None
+    reduced = reduction(ae, FLUTTER_MODES) if reduce else None
     K = spec.modes
     g = np.empty(len(spec.levels) * K)
     roots: list[Root] = []
