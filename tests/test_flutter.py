@@ -430,3 +430,33 @@ def test_static_crossing_is_the_divergence_eigenvalue() -> None:
     assert got == pytest.approx(q_f, rel=1e-12)
     # nothing in a bracket without a divergence eigenvalue
     assert static_crossing(full, 0.5 * q_f, 0.4 * q_f, 0.6 * q_f) is None
+
+
+def test_a_narrow_body_freedom_window_is_found() -> None:
+    """OR1 with the tailoring ply at 15 deg (tensor 12x15+edge): the unreduced model has a
+    body-freedom onset at 67.53 lbf/in^2 that restabilises 0.8 % later, below the
+    bending-torsion onset at 142.68. The search must report it (on 24 modes it did not:
+    why ``FLUTTER_MODES`` is 32), with every q the unreduced model's: all eigenvalues of the
+    unreduced state matrix change sign 1e-6 either side of both, and a 31-point scan finds
+    no instability outside the window."""
+    job = load_problem(PROBLEMS / "or1.toml", {"layers.5.angle_deg": 15.0, "ritz.terms": 180})
+    model = build_structural_model(job.aircraft, job.flight)
+    res = analyse_flutter(model)
+    got = [(c.kind, c.label) for c in res.crossings]
+    assert got[:3] == [
+        ("onset", "rigid pitch"),
+        ("restabilisation", "rigid pitch"),
+        ("onset", "elastic mode 2"),
+    ]
+    assert res.mechanism == "body-freedom"
+    full = aeroelastic(model, modes=None)
+
+    def growth(q: float) -> float:
+        return float(scipy.linalg.eigvals(full.state_matrix(q)[0]).real.max())
+
+    q_on, q_off = res.crossings[0].q, res.crossings[1].q
+    assert q_off / q_on - 1.0 < 0.01
+    assert growth(q_on * (1 - 1e-6)) < 0.0 < growth(q_on * (1 + 1e-6))
+    assert growth(q_off * (1 + 1e-6)) < 0.0 < growth(q_off * (1 - 1e-6))
+    for q in np.linspace(50.0, 140.0, 31):
+        assert (growth(q) > 0.0) == (q_on < q < q_off), q
