@@ -1868,11 +1868,11 @@ def _followed_crossing(
     """The crossing of the reduced search at (q_r, lam_r) on the unreduced matrices.
 
     The root nearest lam_r at q_r (``eigenvalue_near``) is continued in steps doubling
-    from TRUNCATION_RTOL of q_r, towards the side where the crossing lies (lower q for
-    an ``onset`` when the root is unstable at q_r, for a restabilisation when it is
-    stable there), until its
-    damping changes sign within ``limit`` (relative) of q_r, and ``refine_crossing``
-    refines the sign change. A real root of a clamped wing goes to ``static_crossing``
+    from TRUNCATION_RTOL of q_r (each guess the secant prediction from the last two),
+    towards the side where the crossing lies (lower q for an ``onset`` when the root is
+    unstable at q_r, for a restabilisation when it is stable there), until its damping
+    changes sign within ``limit`` (relative) of q_r, and ``refine_crossing`` refines the
+    sign change. A real root of a clamped wing goes to ``static_crossing``
     first (the divergence q nearest q_r, within ``limit``). Returns (q, lambda, up):
     up when the root is unstable above q; None when there is no sign change.
     """
