@@ -460,3 +460,30 @@ def test_a_narrow_body_freedom_window_is_found() -> None:
     assert growth(q_off * (1 + 1e-6)) < 0.0 < growth(q_off * (1 - 1e-6))
     for q in np.linspace(50.0, 140.0, 31):
         assert (growth(q) > 0.0) == (q_on < q < q_off), q
+
+
+def test_a_near_miss_of_the_reduction_sends_the_search_to_more_modes(monkeypatch) -> None:
+    """The same OR1 at 15 deg searched first on 24 modes, whose rigid-pitch branch peaks
+    at -2e-4 1/s where the unreduced model is unstable: ``near_miss_unstable`` sees it,
+    the search repeats on 48 modes and reports the unreduced window (as on 32 modes)."""
+    job = load_problem(PROBLEMS / "or1.toml", {"layers.5.angle_deg": 15.0, "ritz.terms": 180})
+    model = build_structural_model(job.aircraft, job.flight)
+    reduced = aeroelastic(model, modes=24)
+    q = grid(job.flight.q_max, job.flight.q_points)
+    on_24 = flutter_search(reduced, q, omega_scale(job.aircraft), lambda_a_per_q(job.aircraft))
+    assert on_24.crossings[0].label == "elastic mode 2"  # the window is missed on 24 modes
+    assert fl.near_miss_unstable(aeroelastic(model, modes=None), on_24)
+    monkeypatch.setattr(fl, "FLUTTER_MODES", 24)
+    res = analyse_flutter(model)
+    monkeypatch.setattr(fl, "FLUTTER_MODES", 32)
+    ref = analyse_flutter(model)
+    assert [(c.kind, c.label) for c in res.crossings] == [(c.kind, c.label) for c in ref.crossings]
+    for a, b in zip(res.crossings, ref.crossings, strict=True):
+        assert a.q == pytest.approx(b.q, rel=1e-9)
+    # no near miss on the 32-mode search of the shipped OR1
+    shipped = load_problem(PROBLEMS / "or1.toml", {"ritz.terms": 80})
+    plain = build_structural_model(shipped.aircraft, shipped.flight)
+    searched = flutter_search(
+        aeroelastic(plain), q, omega_scale(shipped.aircraft), lambda_a_per_q(shipped.aircraft)
+    )
+    assert not fl.near_miss_unstable(aeroelastic(plain, modes=None), searched)

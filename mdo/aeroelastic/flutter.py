@@ -1868,7 +1868,8 @@ def _followed_crossing(
     """The crossing of the reduced search at (q_r, lam_r) on the unreduced matrices.
 
     The root nearest lam_r at q_r (``eigenvalue_near``) is continued in steps doubling
-    from TRUNCATION_RTOL of q_r (each guess the secant prediction from the last two),
+    from TRUNCATION_RTOL of q_r, the last one ``limit`` itself (each guess the secant
+    prediction from the last two),
     towards the side where the crossing lies (lower q for an ``onset`` when the root is
     unstable at q_r, for a restabilisation when it is stable there), until its damping
     changes sign within ``limit`` (relative) of q_r, and ``refine_crossing`` refines the
@@ -1883,15 +1884,16 @@ def _followed_crossing(
             return q_static, 0j, above.real > 0.0
     la = eigenvalue_near(full, q_r, lam_r)
     direction = -1.0 if (la.real > 0.0) == onset else 1.0
-    qa, step, slope = q_r, TRUNCATION_RTOL, 0j
+    qa, step, slope = q_r, min(TRUNCATION_RTOL, limit), 0j
     while True:
-        if step > limit:
-            return None
         qb = q_r * (1.0 + direction * step)
         lb = eigenvalue_near(full, qb, la + slope * (qb - qa))  # the secant's prediction
         if (lb.real > 0.0) != (la.real > 0.0):
             break
-        qa, la, step, slope = qb, lb, 2.0 * step, (lb - la) / (qb - qa)
+        if step >= limit:
+            return None
+        qa, la, slope = qb, lb, (lb - la) / (qb - qa)
+        step = min(2.0 * step, limit)
     (q0, l0), (q1, l1) = sorted([(qa, la), (qb, lb)], key=lambda t: t[0])
     q_star, lam = refine_crossing(full, q0, l0, q1, l1)
     return q_star, lam, l1.real > 0.0
@@ -1912,7 +1914,7 @@ def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None
     if q_r is None or q_r <= 0.0:
         return None
     onset = next(c for c in res.crossings if c.kind == "onset")
-    got = _followed_crossing(full, q_r, onset.lam, TRUNCATION_FOLLOW)
+    got = _followed_crossing(full, q_r, onset.lam, _farthest_step(TRUNCATION_FOLLOW))
     if got is None:
         return None
     q_star, lam, _ = got
@@ -1944,7 +1946,7 @@ def _crossing_on_full(full: Aeroelastic, c: Crossing, same_branch: list[float]) 
     a restabilisation).
     """
     gaps = [abs(q / c.q - 1.0) for q in same_branch if q != c.q]
-    limit = min([TRUNCATION_FOLLOW, *(0.5 * g for g in gaps)])
+    limit = min([_farthest_step(TRUNCATION_FOLLOW), *(0.5 * g for g in gaps)])
     try:
         got = _followed_crossing(full, c.q, c.lam, limit, c.kind == "onset")
     except AnalysisError:
@@ -2014,8 +2016,9 @@ def analyse_flutter(
     followed onto the unreduced matrices (``onset_on_full``: within 10 %), which
     must confirm it (``truncation_confirmed``), and so is each later crossing
     (``later_crossings_on_full``), so every q reported is the unreduced model's.
-    When the onset cannot be followed, the basis doubles and the search repeats
-    (all w functions at the end). At high dynamic pressure the aerodynamic
+    When the onset cannot be followed, or a near miss of the reduced search is
+    unstable on the unreduced matrices (``near_miss_unstable``), the basis doubles
+    and the search repeats (all w functions at the end). At high dynamic pressure the aerodynamic
     stiffness couples many modes: on the committed AN1 tailoring optimum
     (lambda_a 280) 32 modes put the onset 2.6 % high, and it is followed.
     """
@@ -2040,9 +2043,56 @@ def analyse_flutter(
         on_full = onset_on_full(full, res) if _has_onset(res) else None
         if on_full is None and not _has_onset(res) and truncation_confirmed(full, res):
             on_full = res
-        if on_full is not None:
+        if on_full is not None and not near_miss_unstable(full, res):
             return later_crossings_on_full(full, on_full)
         modes = 2 * modes if 2 * modes < model.space.n_w else None
+
+
+#: A damping maximum of a branch between two samples of the reduced search that its
+#: cubic Hermite estimate puts within this fraction of |lambda| below zero is checked on
+#: the unreduced matrices (``near_miss_unstable``). On OR1 with the tailoring ply at
+#: 15 deg, 24 modes put the rigid-pitch maximum at -2e-4 1/s (|lambda| 56.8) where the
+#: unreduced model is at +3e-4, a window of body-freedom flutter 0.8 % wide.
+NEAR_MISS = 1e-3
+
+
+def _hermite_argmax(ra: float, rb: float, da: float, db: float) -> tuple[float, float]:
+    """(t, value) of the maximum on [0, 1] of the cubic Hermite interpolant."""
+    t = np.linspace(0.0, 1.0, 41)
+    h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
+    h01, h11 = -2 * t**3 + 3 * t**2, t**3 - t**2
+    values = h00 * ra + h10 * da + h01 * rb + h11 * db
+    j = int(np.argmax(values))
+    return float(t[j]), float(values[j])
+
+
+def near_miss_unstable(full: Aeroelastic, res: FlutterResult) -> bool:
+    """True when a near miss of the reduced search is unstable on the unreduced matrices.
+
+    A near miss is a stable interval of one branch whose exact derivatives say its
+    damping has a maximum inside (d Re/dq > 0 at the lower end, < 0 at the upper) and
+    whose cubic Hermite estimate of that maximum lies within NEAR_MISS |lambda| below
+    zero: the truncation can hide a window of instability there that no check near the
+    onset sees. The root nearest the interpolated one at the estimated maximum is found
+    on ``full`` (``eigenvalue_near``); ``analyse_flutter`` searches again on more modes
+    when it is unstable. Conjugate branches count once (Im >= 0).
+    """
+    sw = res.sweep
+    for k in range(1, len(sw.q)):
+        qa, qb = float(sw.q[k - 1]), float(sw.q[k])
+        if qa == 0.0:
+            continue
+        la, lb = sw.lam[k - 1], sw.lam[k]
+        da, db = sw.dlam_dq[k - 1].real, sw.dlam_dq[k].real
+        hump = (la.real < 0.0) & (lb.real < 0.0) & (da > 0.0) & (db < 0.0) & (la.imag >= 0.0)
+        for b in np.flatnonzero(hump):
+            h = qb - qa
+            t, peak = _hermite_argmax(la[b].real, lb[b].real, da[b] * h, db[b] * h)
+            if peak >= -NEAR_MISS * abs(la[b]):
+                guess = complex(la[b] + t * (lb[b] - la[b]))
+                if eigenvalue_near(full, qa + t * h, guess).real > 0.0:
+                    return True
+    return False
 
 
 def _has_onset(res: FlutterResult) -> bool:
