@@ -36,7 +36,8 @@ from typing import Any
 
 from threadpoolctl import threadpool_limits
 
-from mdo.aeroelastic.flutter import aeroelastic, analyse_flutter, flutter_search, grid
+from mdo.aeroelastic.analysis import aeroelastic, analyse_flutter
+from mdo.aeroelastic.flutter import flutter_search, grid
 from mdo.problem import load_problem
 from mdo.refinement import finer, refined_flutter
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale

@@ -35,7 +35,7 @@ from pathlib import Path
 from bench_optimize import FIFTY_VARIABLES
 from threadpoolctl import threadpool_limits
 
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.optimization.optimize import damping_spec
 from mdo.optimization.sensitivities import DesignDamping
 from mdo.run import prepare

@@ -29,7 +29,7 @@ import numpy as np
 import scipy.optimize
 from threadpoolctl import threadpool_limits
 
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.optimization.design import laminate_weight_vector
 from mdo.optimization.optimize import OptimizationResult, damping_spec, optimize
 from mdo.optimization.sensitivities import DesignDamping

@@ -346,7 +346,7 @@ def mdo_problem(path: Path) -> Any:
 
 def run_mdo(path: Path, index: int) -> Result:
     """mdo's frequencies and first instability at level ``index``, timed from the build."""
-    from mdo.aeroelastic.flutter import analyse_flutter
+    from mdo.aeroelastic.analysis import analyse_flutter
     from mdo.structure import levels
     from mdo.structure.model import build_structural_model
     from mdo.structure.modes import AnalysisError, free_vibration

@@ -55,10 +55,9 @@ import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
+from mdo.aeroelastic.analysis import aeroelastic, analyse_flutter  # noqa: E402
 from mdo.aeroelastic.flutter import (  # noqa: E402
     FlutterResult,
-    aeroelastic,
-    analyse_flutter,
     coalescence,
     mechanism,
     solve_roots,

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.files import json_number, jsonable, replace_folder
 from mdo.optimization.optimize import OptimizationResult, optimize, verification_q_max
 from mdo.optimization.plies import (

@@ -313,6 +313,6 @@ def refined_flutter(
     aircraft: Aircraft, flight: Flight, q_max: float | None = None
 ) -> Refined[FlutterResult]:
     """Flutter search with the error of the flutter (or divergence) q estimated."""
-    from mdo.aeroelastic.flutter import analyse_flutter
+    from mdo.aeroelastic.analysis import analyse_flutter
 
     return refine(aircraft, flight, lambda m: analyse_flutter(m, q_max=q_max), flutter_q)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import COARSE, PROBLEMS
 
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.cli import main
 from mdo.optimization.optimize import damping_spec
 from mdo.optimization.sensitivities import (

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import COARSE, PROBLEMS
 
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.optimization.convex import (
     BudgetError,
     allocate,

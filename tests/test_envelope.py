@@ -19,6 +19,7 @@ from conftest import PROBLEMS
 
 from mdo.aeroelastic import atmosphere as atm
 from mdo.aeroelastic.aerodynamics import Flight
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.aeroelastic.envelope import (
     EVERYWHERE,
     MATCHED,
@@ -31,7 +32,6 @@ from mdo.aeroelastic.envelope import (
     eas_limit,
     eas_q,
 )
-from mdo.aeroelastic.flutter import analyse_flutter
 from mdo.cli import EXIT_INPUT, EXIT_NOT_CONVERGED, main
 from mdo.problem import Problem, ProblemError, load_problem
 from mdo.structure.model import build_structural_model

@@ -57,7 +57,7 @@ material = "AL"
 
 def ritz(path: Path, terms: int) -> tuple[np.ndarray, float | None, float | None]:
     """Ritz elastic frequencies [Hz], flutter q and flutter frequency at n = terms."""
-    from mdo.aeroelastic.flutter import analyse_flutter
+    from mdo.aeroelastic.analysis import analyse_flutter
     from mdo.problem import load_problem
     from mdo.structure.model import build_structural_model
     from mdo.structure.modes import free_vibration

@@ -13,11 +13,10 @@ import scipy.linalg
 import scipy.optimize
 from conftest import PROBLEMS, ROOT
 
-import mdo.aeroelastic.flutter as fl
+import mdo.aeroelastic.analysis as analysis
+from mdo.aeroelastic.analysis import aeroelastic, analyse_flutter
 from mdo.aeroelastic.flutter import (
     Aeroelastic,
-    aeroelastic,
-    analyse_flutter,
     assignment,
     flutter_search,
     grid,
@@ -389,7 +388,7 @@ def test_every_listed_crossing_is_a_sign_change_of_the_unreduced_model(monkeypat
     that the unreduced matrices do not have; it is left out with a note, and every crossing
     listed is where a root of the unreduced state matrix changes sign, the way its kind
     says (all eigenvalues, 1e-7 either side)."""
-    monkeypatch.setattr(fl, "FLUTTER_MODES", 24)
+    monkeypatch.setattr(analysis, "FLUTTER_MODES", 24)
     problem = load_problem(PROBLEMS / "paper" / "an1_forward.toml")
     model = refined_flutter(problem.aircraft, problem.flight).model
     reduced = aeroelastic(model, modes=24)
@@ -472,10 +471,10 @@ def test_a_near_miss_of_the_reduction_sends_the_search_to_more_modes(monkeypatch
     q = grid(job.flight.q_max, job.flight.q_points)
     on_24 = flutter_search(reduced, q, omega_scale(job.aircraft), lambda_a_per_q(job.aircraft))
     assert on_24.crossings[0].label == "elastic mode 2"  # the window is missed on 24 modes
-    assert fl.near_miss_unstable(aeroelastic(model, modes=None), on_24)
-    monkeypatch.setattr(fl, "FLUTTER_MODES", 24)
+    assert analysis.near_miss_unstable(aeroelastic(model, modes=None), on_24)
+    monkeypatch.setattr(analysis, "FLUTTER_MODES", 24)
     res = analyse_flutter(model)
-    monkeypatch.setattr(fl, "FLUTTER_MODES", 32)
+    monkeypatch.setattr(analysis, "FLUTTER_MODES", 32)
     ref = analyse_flutter(model)
     assert [(c.kind, c.label) for c in res.crossings] == [(c.kind, c.label) for c in ref.crossings]
     for a, b in zip(res.crossings, ref.crossings, strict=True):
@@ -486,4 +485,4 @@ def test_a_near_miss_of_the_reduction_sends_the_search_to_more_modes(monkeypatch
     searched = flutter_search(
         aeroelastic(plain), q, omega_scale(shipped.aircraft), lambda_a_per_q(shipped.aircraft)
     )
-    assert not fl.near_miss_unstable(aeroelastic(plain, modes=None), searched)
+    assert not analysis.near_miss_unstable(aeroelastic(plain, modes=None), searched)

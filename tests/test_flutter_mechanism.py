@@ -17,12 +17,11 @@ import scipy.linalg
 import scipy.optimize
 from conftest import PROBLEMS
 
+from mdo.aeroelastic.analysis import aeroelastic, analyse_flutter
 from mdo.aeroelastic.flutter import (
     BODY_FREEDOM_PARTICIPATION,
     Aeroelastic,
     FlutterResult,
-    aeroelastic,
-    analyse_flutter,
     branch_roots,
     coalescence,
     flutter_search,

@@ -14,25 +14,27 @@ import scipy.linalg
 import scipy.optimize
 from conftest import AN1_LEVEL, PROBLEMS
 
-from mdo.aeroelastic.flutter import (
+from mdo.aeroelastic.analysis import (
     FLUTTER_MODES,
-    ROUNDOFF,
     TRUNCATION_RTOL,
+    _with_onset,
+    aeroelastic,
+    analyse_flutter,
+    truncation_confirmed,
+)
+from mdo.aeroelastic.flutter import (
+    ROUNDOFF,
     Aeroelastic,
     FlutterResult,
     _candidate_intervals,
     _eig,
     _interval_crossings,
-    _with_onset,
-    aeroelastic,
-    analyse_flutter,
     eigenvalue_near,
     flutter_search,
     grid,
     refine_crossing,
     root_near,
     solve_roots,
-    truncation_confirmed,
 )
 from mdo.problem import load_problem
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from mdo.aeroelastic.flutter import INVERSE_ITERATION_FROM, aeroelastic, inverse_iteration
+from mdo.aeroelastic.analysis import aeroelastic
+from mdo.aeroelastic.flutter import INVERSE_ITERATION_FROM, inverse_iteration
 from mdo.problem import load_problem
 from mdo.structure.model import build_structural_model
 

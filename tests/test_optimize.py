@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import COARSE, PROBLEMS
 
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.optimization.design import elevate, laminate_weight_vector
 from mdo.optimization.optimize import flutter_gradient, optimize, optimize_converged
 from mdo.optimization.sensitivities import DampingCallback, DampingSpec, damping_values

@@ -20,7 +20,7 @@ import pytest
 from conftest import PROBLEMS
 from test_problem_errors import assert_one_line_error, put, shipped, write
 
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.cli import EXIT_INPUT, main
 from mdo.layup import prepare_plies
 from mdo.optimization.plies import (

@@ -17,14 +17,8 @@ from conftest import AN1_LEVEL, PROBLEMS
 
 import mdo.aeroelastic.flutter as flutter
 import mdo.optimization.sensitivities as sens
-from mdo.aeroelastic.flutter import (
-    FLUTTER_MODES,
-    INVERSE_ITERATION_FROM,
-    OSCILLATORY,
-    aeroelastic,
-    analyse_flutter,
-    eigenvalue_near,
-)
+from mdo.aeroelastic.analysis import FLUTTER_MODES, aeroelastic, analyse_flutter
+from mdo.aeroelastic.flutter import INVERSE_ITERATION_FROM, OSCILLATORY, eigenvalue_near
 from mdo.aeroelastic.quadratic import Quadratic
 from mdo.optimization.optimize import damping_spec
 from mdo.optimization.sensitivities import DesignDamping, least_damped

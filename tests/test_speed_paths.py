@@ -24,6 +24,7 @@ import scipy.linalg
 from conftest import AN1_LEVEL, PROBLEMS
 
 import mdo.aeroelastic.flutter as fl
+from mdo.aeroelastic.analysis import aeroelastic
 from mdo.aeroelastic.flutter import (
     ZERO_ROOT,
     Aeroelastic,
@@ -32,7 +33,6 @@ from mdo.aeroelastic.flutter import (
     _balance,
     _conjugates,
     _labels,
-    aeroelastic,
     flutter_search,
     grid,
     refine_crossing,

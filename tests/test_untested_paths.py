@@ -23,7 +23,7 @@ from conftest import COARSE, PROBLEMS
 import mdo.cli as cli
 import mdo.optimization.optimize as mo
 import mdo.run
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.files import MARKER, stale_temporaries
 from mdo.optimization.sensitivities import elastic_frequencies
 from mdo.run import Job, prepare, report

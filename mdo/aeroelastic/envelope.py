@@ -31,7 +31,8 @@ import scipy.optimize
 
 from mdo.aeroelastic import atmosphere as atm
 from mdo.aeroelastic.aerodynamics import Flight
-from mdo.aeroelastic.flutter import FlutterResult, analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
+from mdo.aeroelastic.flutter import FlutterResult
 from mdo.files import json_number
 from mdo.problem import Envelope, ProblemError
 from mdo.refinement import Estimate, refined_flutter

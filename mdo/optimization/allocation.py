@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.optimization.convex import Allocation, allocate, weight_coefficients
 from mdo.optimization.design import laminate_weight_vector
 from mdo.optimization.optimize import flutter_gradient

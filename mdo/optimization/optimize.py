@@ -28,8 +28,9 @@ import casadi as ca
 import numpy as np
 
 from mdo.aeroelastic.aerodynamics import Flight
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.aeroelastic.envelope import MachPoint
-from mdo.aeroelastic.flutter import FlutterResult, analyse_flutter
+from mdo.aeroelastic.flutter import FlutterResult
 from mdo.files import json_number
 from mdo.optimization.convex import Projection, minimum_gauge_design, project, scp
 from mdo.optimization.design import DesignSpace, laminate_weight_vector

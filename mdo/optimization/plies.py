@@ -46,7 +46,8 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 
-from mdo.aeroelastic.flutter import FlutterResult, analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
+from mdo.aeroelastic.flutter import FlutterResult
 from mdo.optimization.convex import weight_coefficients
 from mdo.optimization.design import (
     DesignSpace,

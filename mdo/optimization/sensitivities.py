@@ -31,7 +31,8 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from mdo.aeroelastic.flutter import FLUTTER_MODES, Aeroelastic, reduction
+from mdo.aeroelastic.analysis import FLUTTER_MODES, reduction
+from mdo.aeroelastic.flutter import Aeroelastic
 from mdo.aeroelastic.quadratic import start_vector
 from mdo.optimization.adjoint import Sensitivity, Tables, tables
 from mdo.optimization.design import DesignSpace

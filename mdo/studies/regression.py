@@ -24,7 +24,7 @@ import numpy as np
 import scipy
 
 from mdo import __version__
-from mdo.aeroelastic.flutter import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.files import write_atomic
 from mdo.optimization.optimize import verify_conditions
 from mdo.refinement import elastic_frequencies
