@@ -56,12 +56,8 @@ import scipy.linalg  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 from mdo.aeroelastic.analysis import aeroelastic, analyse_flutter  # noqa: E402
-from mdo.aeroelastic.flutter import (  # noqa: E402
-    FlutterResult,
-    coalescence,
-    mechanism,
-    solve_roots,
-)
+from mdo.aeroelastic.flutter import FlutterResult, coalescence, mechanism  # noqa: E402
+from mdo.aeroelastic.roots import solve_roots  # noqa: E402
 from mdo.cli import main as mdo_main  # noqa: E402
 from mdo.problem import load_problem  # noqa: E402
 from mdo.refinement import flutter_q, refine, refined_modes  # noqa: E402

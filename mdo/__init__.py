@@ -21,7 +21,7 @@ physics::
     cli -> api -> layup / studies.{sweeps, tradeoff, regression, fecheck} / plots
         -> run -> optimization.{plies, allocation, optimize, convex, sensitivities, design}
         -> aeroelastic.envelope -> problem, refinement -> aeroelastic.analysis
-        -> aeroelastic.flutter -> aeroelastic.quadratic
+        -> aeroelastic.flutter -> aeroelastic.roots -> aeroelastic.quadratic
         -> structure.{modes, model} -> aeroelastic.aerodynamics
         -> structure.{assembly, basis, levels, quadrature, zones, laminate, materials,
            planform, aircraft} -> backend, units

@@ -15,15 +15,8 @@ from conftest import PROBLEMS, ROOT
 
 import mdo.aeroelastic.analysis as analysis
 from mdo.aeroelastic.analysis import aeroelastic, analyse_flutter
-from mdo.aeroelastic.flutter import (
-    Aeroelastic,
-    assignment,
-    flutter_search,
-    grid,
-    solve_roots,
-    static_crossing,
-    track,
-)
+from mdo.aeroelastic.flutter import assignment, flutter_search, grid, static_crossing, track
+from mdo.aeroelastic.roots import Aeroelastic, solve_roots
 from mdo.problem import load_problem
 from mdo.refinement import refined_flutter
 from mdo.run import prepare

@@ -20,7 +20,6 @@ from conftest import PROBLEMS
 from mdo.aeroelastic.analysis import aeroelastic, analyse_flutter
 from mdo.aeroelastic.flutter import (
     BODY_FREEDOM_PARTICIPATION,
-    Aeroelastic,
     FlutterResult,
     branch_roots,
     coalescence,
@@ -29,6 +28,7 @@ from mdo.aeroelastic.flutter import (
     is_rigid,
     mechanism,
 )
+from mdo.aeroelastic.roots import Aeroelastic
 from mdo.problem import load_problem
 from mdo.structure.model import build_structural_model
 

@@ -24,18 +24,14 @@ from mdo.aeroelastic.analysis import (
 )
 from mdo.aeroelastic.flutter import (
     ROUNDOFF,
-    Aeroelastic,
     FlutterResult,
     _candidate_intervals,
-    _eig,
     _interval_crossings,
-    eigenvalue_near,
     flutter_search,
     grid,
     refine_crossing,
-    root_near,
-    solve_roots,
 )
+from mdo.aeroelastic.roots import Aeroelastic, _eig, eigenvalue_near, root_near, solve_roots
 from mdo.problem import load_problem
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import build_structural_model

@@ -6,7 +6,7 @@ import numpy as np
 import scipy.linalg
 
 from mdo.aeroelastic.analysis import aeroelastic
-from mdo.aeroelastic.flutter import INVERSE_ITERATION_FROM, inverse_iteration
+from mdo.aeroelastic.roots import INVERSE_ITERATION_FROM, inverse_iteration
 from mdo.problem import load_problem
 from mdo.structure.model import build_structural_model
 

@@ -15,11 +15,11 @@ import pytest
 import scipy.linalg
 from conftest import AN1_LEVEL, PROBLEMS
 
-import mdo.aeroelastic.flutter as flutter
+import mdo.aeroelastic.roots as roots
 import mdo.optimization.sensitivities as sens
 from mdo.aeroelastic.analysis import FLUTTER_MODES, aeroelastic, analyse_flutter
-from mdo.aeroelastic.flutter import INVERSE_ITERATION_FROM, OSCILLATORY, eigenvalue_near
 from mdo.aeroelastic.quadratic import Quadratic
+from mdo.aeroelastic.roots import INVERSE_ITERATION_FROM, OSCILLATORY, eigenvalue_near
 from mdo.optimization.optimize import damping_spec
 from mdo.optimization.sensitivities import DesignDamping, least_damped
 from mdo.problem import load_problem
@@ -160,7 +160,7 @@ def test_eigenvalue_near_refines_oscillatory_guesses_on_t(monkeypatch) -> None:
     full = aeroelastic(model, None, None)
     assert full.size >= INVERSE_ITERATION_FROM
     q_f = analyse_flutter(model).q_flutter
-    monkeypatch.setattr(flutter, "inverse_iteration", lambda *a: pytest.fail("state path"))
+    monkeypatch.setattr(roots, "_shifted_lu", lambda *a: pytest.fail("state path"))
     for q in (0.9 * q_f, 1.1 * q_f):
         lam = scipy.linalg.eigvals(full.state_matrix(q)[0])
         upper = lam[lam.imag > OSCILLATORY * np.abs(lam)]

@@ -132,7 +132,7 @@ def test_interrupted_write_keeps_the_previous_results(tmp_path, monkeypatch) -> 
 
 
 def test_numerical_failures_are_caught_and_reported() -> None:
-    from mdo.aeroelastic.flutter import Aeroelastic, solve_roots
+    from mdo.aeroelastic.roots import Aeroelastic, solve_roots
     from mdo.optimization.sensitivities import DampingCallback, DampingSpec
     from mdo.structure.modes import AnalysisError, generalized_eigh
 

@@ -24,20 +24,18 @@ import scipy.linalg
 from conftest import AN1_LEVEL, PROBLEMS
 
 import mdo.aeroelastic.flutter as fl
+import mdo.aeroelastic.roots as fl_roots
 from mdo.aeroelastic.analysis import aeroelastic
 from mdo.aeroelastic.flutter import (
     ZERO_ROOT,
-    Aeroelastic,
-    Roots,
     Sweep,
-    _balance,
     _conjugates,
     _labels,
     flutter_search,
     grid,
     refine_crossing,
-    solve_roots,
 )
+from mdo.aeroelastic.roots import Aeroelastic, Roots, _balance, solve_roots
 from mdo.problem import load_problem
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.assembly import elastic_stiffness, stiffness_plan
@@ -159,17 +157,17 @@ def test_refinement_stops_once_newtons_step_is_below_the_tolerance(an1_model) ->
     k = int(np.searchsorted(res.sweep.q, onset.q))
     sw, b = res.sweep, onset.branch
     calls = []
-    original = fl.root_near
+    original = fl_roots.root_near
 
     def counted(*args, **kwargs):
         calls.append(args[1])
         return original(*args, **kwargs)
 
-    fl.root_near = counted
+    fl_roots.root_near = counted
     try:
         q_star, lam = refine_crossing(ae, sw.q[k - 1], sw.lam[k - 1, b], sw.q[k], sw.lam[k, b])
     finally:
-        fl.root_near = original
+        fl_roots.root_near = original
     assert len(calls) <= 8
     assert abs(lam.real) < 1e-9 * abs(lam)
     assert abs(q_star - onset.q) <= 1e-11 * onset.q

@@ -23,11 +23,8 @@ import scipy.linalg
 
 from mdo.aeroelastic.flutter import (
     ROUNDOFF,
-    Aeroelastic,
     Crossing,
     FlutterResult,
-    check_state,
-    eigenvalue_near,
     flutter_search,
     grid,
     hermite_maximum,
@@ -36,6 +33,7 @@ from mdo.aeroelastic.flutter import (
     searchable_range,
     static_crossing,
 )
+from mdo.aeroelastic.roots import Aeroelastic, check_state, eigenvalue_near
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import StructuralModel
 from mdo.structure.modes import AnalysisError

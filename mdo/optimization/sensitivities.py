@@ -32,8 +32,8 @@ import numpy as np
 import scipy.linalg
 
 from mdo.aeroelastic.analysis import FLUTTER_MODES, reduction
-from mdo.aeroelastic.flutter import Aeroelastic
 from mdo.aeroelastic.quadratic import start_vector
+from mdo.aeroelastic.roots import Aeroelastic
 from mdo.optimization.adjoint import Sensitivity, Tables, tables
 from mdo.optimization.design import DesignSpace
 from mdo.structure.model import StructuralModel
@@ -322,7 +322,7 @@ def root_vectors(
     damping gradient 4.97 x too small). When the null vector is that
     plunge-dominated (``PLUNGE_DOMINATED``) the vectors are those of the
     deflated state matrix, where the climb root is removed
-    (``flutter.Aeroelastic.derivative_vectors``: nothing divided by lambda).
+    (``roots.Aeroelastic.derivative_vectors``: nothing divided by lambda).
     """
     T = lam * lam * M + lam * (q / U) * H + Kc + q * KA
     a, b = null_vectors(T)
