@@ -329,8 +329,13 @@ def test_first_onset_does_not_depend_on_the_range_searched(group: list[str]) -> 
     assert not analyse_flutter(model, q_max=1.01 * qf).notes
 
 
-def test_assignment_is_the_minimum_cost_assignment() -> None:
-    """``assignment`` against SciPy's, on costs with and without conflicting rows."""
+@pytest.mark.parametrize("hungarian_rows", [8, 10**6])
+def test_assignment_is_the_minimum_cost_assignment(hungarian_rows, monkeypatch) -> None:
+    """``assignment`` against SciPy's, on costs with and without conflicting rows; with
+    the shipped limit of the Hungarian completion, and with it for every conflict."""
+    import mdo.aeroelastic.flutter as flutter
+
+    monkeypatch.setattr(flutter, "HUNGARIAN_ROWS", hungarian_rows)
     rng = np.random.default_rng(7)
     conflicts = 0
     for n in (1, 2, 5, 12, 40):

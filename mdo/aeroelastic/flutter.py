@@ -126,6 +126,12 @@ def _assign(
     return cols, float(cost[np.arange(cols.size), cols].max())
 
 
+#: Conflicting rows up to which ``assignment`` completes the choice itself: in the
+#: extreme-input sweeps of the suite (order 66) 90 % of the conflicts have 1-4 rows,
+#: and a few steps 60 or more, where the Hungarian steps in NumPy took 2-3 ms each.
+HUNGARIAN_ROWS = 8
+
+
 def assignment(cost: np.ndarray) -> np.ndarray:
     """Column of each row in the minimum-cost assignment of a square cost matrix.
 
@@ -137,11 +143,19 @@ def assignment(cost: np.ndarray) -> np.ndarray:
     the row minima as dual values. (SciPy's ``linear_sum_assignment`` gives the
     same assignment, ``tests/test_flutter.py`` checks it, but ``scipy.optimize``
     costs a quarter of a second to import, the command line's startup, and some
-    sweeps meet a few conflicts.)
+    sweeps meet a few conflicts.) More than HUNGARIAN_ROWS rows without their own
+    cheapest column (a step of a sweep that is not resolved yet) go to SciPy's, whose
+    compiled loop is faster than this one's NumPy steps there.
     """
     cols = np.argmin(cost, axis=1)
-    if np.unique(cols).size == cols.size:
+    conflicts = cols.size - np.unique(cols).size
+    if conflicts == 0:
         return cols
+    if conflicts > HUNGARIAN_ROWS:
+        import scipy.optimize
+
+        rows, lsap = scipy.optimize.linear_sum_assignment(cost)
+        return lsap[np.argsort(rows)]
     n = cost.shape[0]
     # column j + 1 of the padded arrays is column j; index 0 is the method's free slot
     row_of = np.zeros(n + 1, dtype=int)  # 1 + the row matched to each column, 0 if none
