@@ -42,7 +42,10 @@ from mdo.structure.modes import AnalysisError
 #: on OR1 with the tailoring ply at 15 deg (tensor 12x15+edge) the unreduced model has a
 #: body-freedom onset at 67.53 lbf/in^2 that restabilises 0.8 % later; 32 modes find it
 #: (67.52), 24 modes do not (their first onset is the bending-torsion one at 142.7, and no
-#: check of the unreduced matrices near that onset can see the window below it).
+#: check of the unreduced matrices near that onset can see the window below it). The
+#: near-miss check (``near_miss_unstable``) now sends such a search to 48 modes, but it
+#: sees only the maxima the sampling resolves; 32 modes keep the margin (their maximum
+#: there is +3e-4 1/s, like the unreduced model's).
 FLUTTER_MODES = 32
 
 #: Order up to which ``modal_reduction`` computes all modes (LAPACK dsygvd) and keeps
