@@ -177,15 +177,15 @@ def _followed_crossing(
 
     The root nearest lam_r at q_r (``eigenvalue_near``) is continued in steps doubling
     from TRUNCATION_RTOL of q_r, the last one ``limit`` itself (each guess the secant
-    prediction from the last two),
-    towards the side where the crossing lies (lower q for an ``onset`` when the root is
-    unstable at q_r, for a restabilisation when it is stable there), until its damping
-    changes sign within ``limit`` (relative) of q_r, and ``refine_crossing`` refines the
-    sign change. A real root of a clamped wing goes to ``static_crossing``
-    first (the divergence q nearest q_r, within ``limit``). Returns (q, lambda, up):
-    up when the root is unstable above q; None when there is no sign change.
+    prediction from the last two), towards the side where the crossing lies (lower q
+    for an ``onset`` when the root is unstable at q_r, for a restabilisation when it
+    is stable there), until its damping changes sign within ``limit`` (relative) of
+    q_r, and ``refine_crossing`` refines the sign change. A real root of a clamped
+    wing (zero included) goes to ``static_crossing`` first (the divergence q nearest
+    q_r, within ``limit``). Returns (q, lambda, up): up when the root is unstable
+    above q; None when there is no sign change.
     """
-    if not full.free and (lam_r == 0.0 or is_real_root(lam_r)):
+    if not full.free and is_real_root(lam_r):
         q_static = static_crossing(full, q_r, q_r * (1.0 - limit), q_r * (1.0 + limit))
         if q_static is not None:
             above = eigenvalue_near(full, q_static * (1.0 + TRUNCATION_RTOL), 0j)
@@ -210,11 +210,10 @@ def _followed_crossing(
 def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None:
     """The reduced search's onset moved onto the unreduced matrices, or None.
 
-    The critical root is continued on ``full`` from the reduced onset (nearest
-    eigenvalue; steps doubling from TRUNCATION_RTOL of q, towards lower q when
-    it is already unstable there) until its damping changes sign within
-    TRUNCATION_FOLLOW of the reduced q; ``refine_crossing`` refines that crossing and
-    ``truncation_confirmed`` must hold at it. q, lambda_a and the flutter
+    The critical root is followed onto ``full`` from the reduced onset
+    (``_followed_crossing``, up to the farthest doubling step within
+    TRUNCATION_FOLLOW, 10.24 %) and ``truncation_confirmed`` must hold at the
+    crossing found. q, lambda_a and the flutter
     frequency are then the unreduced model's; the sweep, the mode shape and the
     mechanism stay those of the reduced search.
     """
@@ -247,11 +246,10 @@ def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None
 def _crossing_on_full(full: Aeroelastic, c: Crossing, same_branch: list[float]) -> Crossing | None:
     """Crossing ``c`` of the reduced search refined on the unreduced matrices, or None.
 
-    ``_followed_crossing`` from (c.q, c.lam) within TRUNCATION_FOLLOW (as the first
-    onset), or less where another crossing of the same branch (``same_branch``: their
-    q) lies closer; the
-    sign change it finds must go the same way (unstable above an onset, stable above
-    a restabilisation).
+    ``_followed_crossing`` from (c.q, c.lam) as far as for the first onset, or less
+    where another crossing of the same branch (``same_branch``: their q) lies closer;
+    the sign change it finds must go the same way (unstable above an onset, stable
+    above a restabilisation).
     """
     gaps = [abs(q / c.q - 1.0) for q in same_branch if q != c.q]
     limit = min([_farthest_step(TRUNCATION_FOLLOW), *(0.5 * g for g in gaps)])
@@ -326,9 +324,9 @@ def analyse_flutter(
     (``later_crossings_on_full``), so every q reported is the unreduced model's.
     When the onset cannot be followed, or a near miss of the reduced search is
     unstable on the unreduced matrices (``near_miss_unstable``), the basis doubles
-    and the search repeats (all w functions at the end). At high dynamic pressure the aerodynamic
-    stiffness couples many modes: on the committed AN1 tailoring optimum
-    (lambda_a 280) 32 modes put the onset 2.6 % high, and it is followed.
+    and the search repeats (all w functions at the end). At high dynamic pressure
+    the aerodynamic stiffness couples many modes: on the committed AN1 tailoring
+    optimum (lambda_a 280) 32 modes put the onset 2.6 % high, and it is followed.
     """
     mats = _flutter_matrices(model, p)  # once: the reduced and the full matrices share it
     flight = model.flight
@@ -348,9 +346,10 @@ def analyse_flutter(
         if ae.basis is None:
             return res
         full = full or _aeroelastic_of(model, mats, None)
-        on_full = onset_on_full(full, res) if _has_onset(res) else None
-        if on_full is None and not _has_onset(res) and truncation_confirmed(full, res):
-            on_full = res
+        if _has_onset(res):
+            on_full = onset_on_full(full, res)
+        else:
+            on_full = res if truncation_confirmed(full, res) else None
         if on_full is not None and not near_miss_unstable(full, res):
             return later_crossings_on_full(full, on_full)
         modes = 2 * modes if 2 * modes < model.space.n_w else None
