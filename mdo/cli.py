@@ -212,7 +212,12 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     table = convergence_table(study)
     (out_dir / "convergence.md").write_text(table, encoding="utf-8")
-    plot = plot_convergence(problem.aircraft.name, terms, study.Omega, out_dir / "convergence.png")
+    name = problem.aircraft.name
+    plot = (
+        None
+        if args.no_plots
+        else plot_convergence(name, terms, study.Omega, out_dir / "convergence.png")
+    )
     if args.json:
         print(
             json.dumps(
@@ -235,7 +240,7 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     for b, fails in study.failures.items():
         for n, why in fails.items():
             print(f"  {b}, n = {n}: {why}")
-    print(f"  table: {out_dir / 'convergence.md'}; plot: {plot}")
+    print(f"  table: {out_dir / 'convergence.md'}" + ("" if plot is None else f"; plot: {plot}"))
     return 0
 
 
@@ -494,16 +499,22 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     stem = "sweep_" + "".join(ch if ch.isalnum() else "_" for ch in key).strip("_")
     table = sweep_table(key, rows, base.aircraft.units)
     (out_dir / f"{stem}.csv").write_text(table, encoding="utf-8")
-    plot = plot_sweep(base.aircraft.name, key, rows, out_dir / f"{stem}.png")
+    png = out_dir / f"{stem}.png"
+    plot = None if args.no_plots else plot_sweep(base.aircraft.name, key, rows, png)
     if args.json:
         print(
             json.dumps(
-                {"key": key, "rows": rows, "table": str(out_dir / f"{stem}.csv"), "plot": str(plot)}
+                {
+                    "key": key,
+                    "rows": rows,
+                    "table": str(out_dir / f"{stem}.csv"),
+                    "plot": None if plot is None else str(plot),
+                }
             )
         )
         return 0
     print(table, end="")
-    print(f"  table: {out_dir / (stem + '.csv')}; plot: {plot}")
+    print(f"  table: {out_dir / (stem + '.csv')}" + ("" if plot is None else f"; plot: {plot}"))
     return 0
 
 
@@ -678,14 +689,12 @@ def cmd_tradeoff(args: argparse.Namespace) -> int:
             chains = args.chains or (1 if client is None else tr.cluster_workers(client))
             study = tr.make_study(args.file, tr.OBJECTIVES[flag], values, _overrides(args), chains)
             result = tr.run_tradeoff(study, out_dir, client, force=args.force)
-        s = tr.write_tradeoff(job, result, out_dir)
+        s = tr.write_tradeoff(job, result, out_dir, plots=not args.no_plots)
     except tr.StudyError as exc:
         raise UsageError(str(exc)) from None
     print(tr.tradeoff_report(s), end="")
-    print(
-        f"  results: {out_dir / 'tradeoff.json'}, tradeoff.csv, "
-        + ", ".join(Path(p).name for p in s["plots"])
-    )
+    written = [Path(s["table"]).name, *(Path(p).name for p in s["plots"])]
+    print(f"  results: {out_dir / 'tradeoff.json'}, " + ", ".join(written))
     if s["failed"]:
         print(
             f"error: {args.file}: {s['failed']} of {len(s['points'])} trade-off points failed "
@@ -769,6 +778,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--modes", type=int, default=5, help="elastic modes to follow")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.add_argument("--out", help="output folder (default results/NAME)")
+    c.add_argument("--no-plots", action="store_true", help="skip the convergence plot")
     c.set_defaults(func=cmd_convergence)
     _analysis_parser(
         sub,
@@ -800,6 +810,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--scheduler", help="run the points on an existing Dask cluster")
     w.add_argument("--json", action="store_true", help="print one JSON object")
     w.add_argument("--out", help="output folder (default results/NAME)")
+    w.add_argument("--no-plots", action="store_true", help="skip the sweep plot")
     w.set_defaults(func=cmd_sweep)
     k = sub.add_parser("check", help="Ritz against an independent finite-element model")
     k.add_argument("file", help="problem file (TOML)")
@@ -823,6 +834,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--force", action="store_true", help="recompute every point")
     t.add_argument("--terms", type=terms_argument, help=TERMS_HELP)
     t.add_argument("--out", help="output folder (default results/NAME)")
+    t.add_argument("--no-plots", action="store_true", help="skip the Pareto and design plots")
     t.set_defaults(func=cmd_tradeoff)
     return parser
 

@@ -54,6 +54,8 @@ def test_sweep_writes_table_and_plot(capsys, tmp_path) -> None:
     assert all(r["mechanism"] for r in out["rows"])
     lines = (tmp_path / "sweep_layers_5__angle_deg.csv").read_text().splitlines()
     assert len(lines) == 4
+    assert out["plot"] == str(tmp_path / "sweep_layers_5__angle_deg.png")
+    assert (tmp_path / "sweep_layers_5__angle_deg.png").stat().st_size > 10_000
     # the middle row is the nominal design
     nominal = main(["flutter", str(PROBLEMS / "or1.toml"), "--json", "--no-plots"])
     assert nominal == 0
@@ -120,13 +122,30 @@ def test_allocate_prints_a_table_and_spends_the_extra_weight(capsys, tmp_path) -
     assert (tmp_path / "allocation.png").stat().st_size > 10_000
 
 
-def test_sweep_on_a_local_dask_cluster_equals_the_serial_sweep(capsys, tmp_path) -> None:
-    base = ["sweep", str(PROBLEMS / "or1.toml"), "--set", "layers[5].angle_deg=-10:10:3", "--json"]
-    assert main([*base, "--out", str(tmp_path / "serial")]) == 0
-    serial = json.loads(capsys.readouterr().out)["rows"]
-    assert main([*base, "--out", str(tmp_path / "dask"), "--workers", "2"]) == 0
-    dask_rows = json.loads(capsys.readouterr().out)["rows"]
-    assert dask_rows == serial
+@pytest.mark.parametrize(
+    ("command", "written"),
+    [
+        (["convergence", str(PROBLEMS / "pl1.toml"), "--terms", "4,6"], [".md"]),
+        (["sweep", str(PROBLEMS / "or1.toml"), "--set", "layers[5].angle_deg=0:10:2"], [".csv"]),
+        (["modes", str(PROBLEMS / "or1.toml")], []),
+        (["flutter", str(PROBLEMS / "or1.toml")], []),
+    ],
+    ids=["convergence", "sweep", "modes", "flutter"],
+)
+def test_no_plots_writes_the_tables_and_no_plot(command, written, capsys, tmp_path) -> None:
+    """--no-plots in the commands that draw (``mdo run``'s: test_fuzz_inputs; ``mdo
+    tradeoff``'s: test_tradeoff; ``mdo envelope``'s: test_envelope)."""
+    out = tmp_path / "out"
+    level = [] if command[0] == "convergence" else ["--terms", "20"]
+    for json_flag in ([], ["--json"]):
+        assert main([*command, *level, "--out", str(out), "--no-plots", *json_flag]) == 0
+        text = capsys.readouterr().out
+        files = [p for p in out.glob("*") if p.name != ".mdo-results"]  # the folder's marker
+        assert sorted(p.suffix for p in files) == written
+        if json_flag and command[0] == "sweep":
+            assert json.loads(text)["plot"] is None
+        elif not json_flag:
+            assert "plot:" not in text
 
 
 #: Modules a plain analysis command never needs: the optimizer's convex solvers, the

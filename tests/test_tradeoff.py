@@ -82,14 +82,24 @@ def test_chains_are_contiguous_and_warm_started(serial: tr.TradeoffResult) -> No
 
 
 def test_dask_local_cluster_gives_exactly_the_serial_results(
-    serial: tr.TradeoffResult, tmp_path: Path
+    serial: tr.TradeoffResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """A trade-off through the API and the command line, and a parameter sweep, on one
+    local cluster (``--scheduler``; its start is most of this test's time)."""
+    sweep = ["sweep", str(PROBLEMS / "or1.toml"), "--set", "layers[5].angle_deg=-10:10:3"]
+    sweep += ["--terms", "20", "--json", "--no-plots"]
+    assert main([*sweep, "--out", str(tmp_path / "sweep_serial")]) == 0
+    serial_rows = json.loads(capsys.readouterr().out)["rows"]
     with tr.dask_client(workers=2) as client:
         assert tr.cluster_workers(client) == 2
         res = tr.run_tradeoff(_study(), tmp_path / "api", client, progress=False)
         # the same cluster through the command line (--scheduler; chains = its 2 workers)
         cli = ["tradeoff", str(FILE), "--budgets", "850:1000:3", "--out", str(tmp_path / "cli")]
         assert main([*cli, "--scheduler", client.scheduler.address]) == 0
+        capsys.readouterr()
+        address = ["--scheduler", client.scheduler.address]
+        assert main([*sweep, *address, "--out", str(tmp_path / "sweep_dask")]) == 0
+        assert json.loads(capsys.readouterr().out)["rows"] == serial_rows
     assert res.executor == "dask (2 workers)" and res.computed == 3
     assert _exact(res.points) == _exact(serial.points)  # bit for bit, not approximately
     folder = tmp_path / "api" / tr.POINTS_DIR
@@ -204,9 +214,11 @@ def test_cli_writes_results_reuses_points_and_force_recomputes(
         assert (tmp_path / name).stat().st_size > 10_000
     mtimes = {p: p.stat().st_mtime_ns for p in (tmp_path / tr.POINTS_DIR).iterdir()}
 
-    assert main(args) == 0  # nothing to do
+    assert main([*args, "--no-plots"]) == 0  # nothing to do, and no plots
     assert len(count_optimize) == 2 and "0 computed, 2 reused" in capsys.readouterr().out
     assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes
+    assert json.loads((tmp_path / "tradeoff.json").read_text())["plots"] == []
+    assert not list(tmp_path.glob("*.png"))  # none left from the first run either
 
     assert main([*args, "--force"]) == 0
     assert count_optimize[2:] == [850.0, 925.0]

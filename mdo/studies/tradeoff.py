@@ -802,16 +802,18 @@ def plot_designs(job: Job, points: Sequence[dict[str, Any]], path: Path) -> Path
 # ---------------------------------------------------------------- results
 
 
-def write_tradeoff(job: Job, result: TradeoffResult, out_dir: Path) -> dict[str, Any]:
-    """Write tradeoff.json, tradeoff.csv, tradeoff.png and tradeoff_designs.png (atomically)."""
+def write_tradeoff(
+    job: Job, result: TradeoffResult, out_dir: Path, plots: bool = True
+) -> dict[str, Any]:
+    """Write tradeoff.json, tradeoff.csv and, with ``plots``, tradeoff.png and
+    tradeoff_designs.png (atomically). Plots of an earlier run that this one does not
+    draw are removed, so the folder never shows a plot of other points."""
     study, points = result.study, result.points
     ac = job.model.aircraft
-    plots = [plot_tradeoff(study, job, points, out_dir / "tradeoff.png")]
-    designs = plot_designs(job, points, out_dir / "tradeoff_designs.png")
-    if designs is not None:
-        plots.append(designs)
-    else:
-        (out_dir / "tradeoff_designs.png").unlink(missing_ok=True)
+    drawn = _plots(study, job, points, out_dir) if plots else []
+    for name in ("tradeoff.png", "tradeoff_designs.png"):
+        if out_dir / name not in drawn:
+            (out_dir / name).unlink(missing_ok=True)
     csv_path = out_dir / "tradeoff.csv"
     write_atomic(csv_path, lambda f: f.write(tradeoff_csv(study, job, points).encode("utf-8")))
     s = {
@@ -836,10 +838,17 @@ def write_tradeoff(job: Job, result: TradeoffResult, out_dir: Path) -> dict[str,
         "seconds": result.seconds,
         "points": points,
         "table": str(csv_path),
-        "plots": [str(p) for p in plots],
+        "plots": [str(p) for p in drawn],
     }
     write_json_atomic(out_dir / "tradeoff.json", s)
     return s
+
+
+def _plots(study: Study, job: Job, points: list[dict[str, Any]], out_dir: Path) -> list[Path]:
+    """Draw the Pareto plot and, when there are designs to show, their thickness maps."""
+    drawn = [plot_tradeoff(study, job, points, out_dir / "tradeoff.png")]
+    designs = plot_designs(job, points, out_dir / "tradeoff_designs.png")
+    return drawn if designs is None else [*drawn, designs]
 
 
 def tradeoff_report(s: dict[str, Any]) -> str:
