@@ -18,10 +18,21 @@ a = min(A_DEFAULT, max(A_MIN, fitted a)). Then
     e_k = d_k / ((N_k / N_{k-1})^a - 1)              (level k, the finest known)
     e_k = d_{k+1} rho^a / (rho^a - 1), rho = N_{k+1} / N_k   (one finer known),
 
-never less than the last change itself, nor than ``FLOOR``: errors common to
-all levels (the modal truncation of the flutter matrices, the fixed decay
+times ``SAFETY`` = 1.25 (the factor of Roache's grid convergence index for three or
+more grids), never less than the last change itself, nor than ``FLOOR``: errors
+common to all levels (the modal truncation of the flutter matrices, the fixed decay
 lengths of the edge-layer functions, quadrature) do not show in level-to-level
 changes; measured against the independent references they stay below 0.03 %.
+
+Where the last three levels oscillate (their two changes of opposite sign), the
+estimate is at least half their range, as for oscillatory convergence in Stern et
+al., "Comprehensive approach to verification and validation of CFD simulations",
+J. Fluids Eng. 123 (2001) 793-802: there the last change can be small by chance.
+Measured on 35 random variants of OR1 and AN1 (sweep, taper, aspect ratio, ply
+angles) against the level three steps finer, the tail estimate alone missed five:
+the flutter q of an OR1 variant went 102.60, 102.07, 102.10 (its last change implied
+0.11 %, the true error was 0.16 %), and slow tails came out 1.15-1.45 times the
+estimate (docs/verification.md, "The estimate on random designs").
 
 An ``auto`` analysis starts at the file's level and refines until the
 estimate of the first elastic frequencies (or of the flutter q) is within the
@@ -59,6 +70,11 @@ A_DEFAULT = 0.75
 
 #: Smallest relative error an estimate reports (module docstring).
 FLOOR = 5e-4
+
+#: Factor on the implied tail error (module docstring): the factor of Roache's grid
+#: convergence index for three or more grids (P. J. Roache, "Perspective: a method for
+#: uniform reporting of grid refinement studies", J. Fluids Eng. 116, 1994, 405-413).
+SAFETY = 1.25
 
 #: Elastic frequencies an estimate covers (the issue's "first six").
 FREQUENCY_COUNT = 6
@@ -144,14 +160,24 @@ def error_bound(history: list[np.ndarray], sizes: list[int], index: int) -> np.n
     if len(history) < 2:
         return np.full(len(history[index]), np.inf)
     d = [None] + [_changes(history[i - 1], history[i]) for i in range(1, len(history))]
-    k = index + 1 if index + 1 < len(history) else index  # the change used
+    k = index + 1 if index + 1 < len(history) else index  # the last change used
     a = np.full(len(d[k]), A_DEFAULT)
     if k >= 2:
         a = np.minimum(a, _exponent(d[k - 1], d[k], sizes[k - 2], sizes[k - 1], sizes[k]))
     growth = (sizes[k] / sizes[k - 1]) ** a
-    if k == index:
-        return np.maximum(FLOOR, np.maximum(d[k], d[k] / (growth - 1.0)))
-    return np.maximum(FLOOR, np.maximum(d[k], d[k] * growth / (growth - 1.0)))
+    tail = d[k] / (growth - 1.0) * (growth if k > index else 1.0)
+    est = np.maximum(FLOOR, np.maximum(d[k], SAFETY * tail))
+    return est if k < 2 else np.maximum(est, _oscillation(history[k - 2 : k + 1], index - k + 2))
+
+
+def _oscillation(three: list[np.ndarray], index: int) -> np.ndarray:
+    """Half the range of three consecutive levels where they oscillate (the two changes of
+    opposite sign), relative to level ``index`` of the three; 0 where they are monotone."""
+    f0, f1, f2 = three
+    with np.errstate(invalid="ignore", divide="ignore"):
+        swings = (f2 - f1) * (f1 - f0) < 0.0
+        half = 0.5 * (np.fmax(np.fmax(f0, f1), f2) - np.fmin(np.fmin(f0, f1), f2))
+        return np.where(swings, half / np.abs(three[index]), 0.0)
 
 
 def _exponent(d_coarse: np.ndarray, d_fine: np.ndarray, n0: int, n1: int, n2: int) -> np.ndarray:

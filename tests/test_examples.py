@@ -16,7 +16,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
 #: What each script must print (regular expressions).
 EXPECTED = {
     "modes.py": [r"elastic mode 1: +10\.27\d Hz", r"elastic mode 6: +83\.8\d\d Hz"],
-    "flutter.py": [r"q_flutter = 105\.3\d lbf/in\^2", r"bending-torsion"],
+    "flutter.py": [r"q_flutter = 105\.28 lbf/in\^2", r"bending-torsion"],
     "optimize.py": [r"status: converged", r"weight 896\.\d+ lbf, verified q_flutter 8 "],
     "tradeoff.py": [r"budget 900 lbf: converged", r"budget 1000 lbf: converged"],
 }
@@ -42,5 +42,5 @@ def test_readme_python_example_runs(monkeypatch, capsys) -> None:
     monkeypatch.chdir(EXAMPLES.parents[1])
     exec(compile(block, "README.md", "exec"), {"__name__": "__main__"})
     lines = capsys.readouterr().out.splitlines()
-    assert lines[1].startswith("105.3") and "bending-torsion" in lines[1]
+    assert lines[1].startswith("105.28") and "bending-torsion" in lines[1]
     assert lines[2].startswith("converged 896.9")

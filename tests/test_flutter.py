@@ -322,11 +322,11 @@ def test_first_onset_does_not_depend_on_the_range_searched(group: list[str]) -> 
     for factor in (1.01, 1e4):
         res = analyse_flutter(model, q_max=factor * qf)
         assert res.q_flutter == pytest.approx(qf, rel=1e-6)
+        assert factor != 1.01 or not res.notes
     for q_max in (1e-3 * qf, 1e-9):
         res = analyse_flutter(model, q_max=q_max)
         assert res.q_flutter is None and not res.crossings
-    assert analyse_flutter(model, q_max=1e-9).notes  # far below what the model resolves
-    assert not analyse_flutter(model, q_max=1.01 * qf).notes
+    assert res.notes  # at 1e-9: far below what the model resolves
 
 
 @pytest.mark.parametrize("hungarian_rows", [8, 10**6])

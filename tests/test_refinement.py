@@ -21,8 +21,19 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS, ROOT
 
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.problem import load_problem
-from mdo.refinement import FLOOR, error_bound, refined_flutter, refined_modes
+from mdo.refinement import (
+    FLOOR,
+    elastic_frequencies,
+    error_bound,
+    finer,
+    flutter_q,
+    refined_flutter,
+    refined_modes,
+)
+from mdo.structure.model import build_structural_model
+from mdo.structure.modes import free_vibration
 
 DATA = Path(__file__).parent / "data"
 
@@ -134,6 +145,63 @@ def test_error_bound_of_an_algebraic_sequence() -> None:
     est = error_bound(hist, sizes, 2)[0]
     true = (hist[2][0] - 1.0) / hist[2][0]
     assert true <= est <= 3.0 * true
+
+
+def test_an_oscillating_sequence_is_bounded_by_half_its_range() -> None:
+    """The flutter q of an OR1 variant (OSCILLATING[0]) on 6x5, 7x6 and 8x7+edge: down
+    0.52 %, then up 0.03 %. Its last change alone implied 0.11 %, against a true error
+    of 0.16 %; half the range of the three levels is 0.26 %."""
+    hist = [np.array([102.59917520621778]), np.array([102.07087757402336])]
+    hist.append(np.array([102.09798947730953]))
+    est = error_bound(hist, [37, 49, 63], 2)[0]
+    assert est >= 0.5 * (102.59917520621778 - 102.07087757402336) / 102.09798947730953
+    # the same two changes in one direction: no oscillation, a smaller estimate
+    monotone = [hist[0], hist[1], np.array([2 * 102.07087757402336 - 102.09798947730953])]
+    assert error_bound(monotone, [37, 49, 63], 2)[0] < est
+
+
+#: Random OR1 variants (sweep, taper, aspect ratio and four ply angles drawn by a spot
+#: check of the ninth session) whose default flutter q or frequencies the estimate did not
+#: bound before it took oscillating levels and the safety factor into account (true errors
+#: 0.16 % and 0.056 % against estimates of 0.11 % and 0.05 %).
+OSCILLATING = [
+    {
+        "planform.midchord_sweep_deg": 17.3,
+        "planform.taper_ratio": 0.32,
+        "planform.aspect_ratio": 1.57,
+        "layers[2].angle_deg": 60.4,
+        "layers[3].angle_deg": -12.1,
+        "layers[4].angle_deg": 47.2,
+        "layers[5].angle_deg": -89.6,
+    },
+    {
+        "planform.midchord_sweep_deg": 10.2,
+        "planform.taper_ratio": 0.478,
+        "planform.aspect_ratio": 2.97,
+        "layers[2].angle_deg": 68.8,
+        "layers[3].angle_deg": 62.3,
+        "layers[4].angle_deg": 1.0,
+        "layers[5].angle_deg": 16.0,
+    },
+]
+
+
+@pytest.mark.parametrize("overrides", OSCILLATING, ids=["sweep17", "sweep10"])
+def test_estimate_bounds_the_error_of_oscillating_variants(overrides: dict) -> None:
+    """The default flutter q and frequencies against the level three steps finer (whose
+    own error only makes the measured one smaller: these levels converge from above)."""
+    problem = load_problem(PROBLEMS / "or1.toml", overrides)
+    flutter = refined_flutter(problem.aircraft, problem.flight)
+    modes = refined_modes(problem.aircraft)
+    for res, values in ((flutter, flutter_q), (modes, elastic_frequencies)):
+        ac = res.model.aircraft
+        for _ in range(3):
+            ac = finer(ac)
+        fine = build_structural_model(ac, problem.flight)
+        ref = values(analyse_flutter(fine) if res is flutter else free_vibration(fine))
+        got = values(res.result)
+        err = np.abs(got / ref[: len(got)] - 1.0)
+        assert np.all(err <= res.estimate.error[: len(err)]), (err, res.estimate.error)
 
 
 def test_missing_quantities_give_an_infinite_estimate() -> None:
