@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import sys
 
@@ -11,7 +10,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 import scipy.optimize
-from conftest import PROBLEMS, ROOT
+from conftest import PROBLEMS
 
 import mdo.aeroelastic.analysis as analysis
 from mdo.aeroelastic.analysis import aeroelastic, analyse_flutter
@@ -23,7 +22,6 @@ from mdo.run import prepare
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import build_structural_model
 from mdo.structure.modes import free_vibration
-from mdo.studies.regression import reference_path
 
 U = 1.0
 
@@ -364,20 +362,33 @@ def test_assignment_is_the_minimum_cost_assignment(hungarian_rows, monkeypatch) 
         assert np.array_equal(assignment(cost), cols[np.argsort(rows)]), trial
 
 
+#: The AN1 tailoring optimum committed in the eighth session (results/regression, made on
+#: tensor 10x13+edge, 130 w functions; the ninth session's estimate optimizes on 12x15):
+#: the layer-5 angle [rad] and bilinear thickness controls [in], and its flutter q.
+AN1_OPTIMUM_S8 = {
+    "layer5.angle": 0.31960631810536066,
+    "layer5.t[0,0]": 0.12767002623270565,
+    "layer5.t[0,1]": 0.005000000000081488,
+    "layer5.t[1,0]": 0.0759951751390043,
+    "layer5.t[1,1]": 0.005000000000111125,
+}
+AN1_OPTIMUM_S8_Q = 1405.2057508349544
+
+
 def test_an_onset_followed_far_onto_the_unreduced_matrices_lists_no_truncated_crossings() -> None:
-    """The committed AN1 tailoring optimum (lambda_a 280): the 32-mode search puts the
-    onset 2.6 % high, ``onset_on_full`` follows it onto the unreduced matrices (no
-    second search on 64 modes), and the reduced search's later crossings (elastic modes
-    18-26 at 210-255 Hz) are left out with a note. The onset is the reference's, which
-    was made by following the onset of a second search, on 64 modes."""
+    """An AN1 tailoring optimum (lambda_a 280, ``AN1_OPTIMUM_S8``): the 32-mode search
+    puts the onset 2.6 % high, ``onset_on_full`` follows it onto the unreduced matrices
+    (no second search on 64 modes), and the reduced search's later crossings (elastic
+    modes 18-26 at 210-255 Hz) are left out with a note. The onset is the one committed
+    with the optimum, which was made by following the onset of a second search, on 64
+    modes."""
     path = PROBLEMS / "an1_tailoring.toml"
-    ref = json.loads(reference_path(path, ROOT / "results" / "regression").read_text())
-    job = prepare(path, {"ritz.terms": ref["terms"], "design.ipopt.print_level": 0})
-    p = job.space.p(np.array([ref["design"][n] for n in job.space.names]))
-    res = analyse_flutter(job.model, p, 1.5 * ref["q_flutter"])  # as ``reanalyse``
+    job = prepare(path, {"ritz.terms": 130, "design.ipopt.print_level": 0})
+    p = job.space.p(np.array([AN1_OPTIMUM_S8[n] for n in job.space.names]))
+    res = analyse_flutter(job.model, p, 1.5 * AN1_OPTIMUM_S8_Q)  # as ``reanalyse``
     assert [c.kind for c in res.crossings] == ["onset"]
     assert any("not listed" in n and "% from the unreduced" in n for n in res.notes)
-    assert res.q_flutter == pytest.approx(ref["q_flutter"], rel=1e-9)
+    assert res.q_flutter == pytest.approx(AN1_OPTIMUM_S8_Q, rel=1e-9)
 
 
 def test_every_listed_crossing_is_a_sign_change_of_the_unreduced_model(monkeypatch) -> None:
