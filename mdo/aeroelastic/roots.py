@@ -20,6 +20,7 @@ iteration on the balanced state matrix, or the QR algorithm).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache, cached_property
 
@@ -102,29 +103,42 @@ class Aeroelastic:
         return F0, F1
 
     @cached_property
-    def _deflation(self) -> np.ndarray:
-        """Orthogonal Q whose first column is the steady-climb state (free aircraft).
+    def _plane(self) -> tuple[int, float, float]:
+        """(k, c, s) of the unit steady-climb state z_c = c e_0 + s e_k (free aircraft).
 
         F(q) z_c = 0 for every q with z_c: psi_R = 1, w_R' = -U (the downwash
-        psi_R + w_R'/U vanishes). In the basis Q the first column of Q^T F Q is
-        zero, so its trailing block carries exactly the other eigenvalues.
+        psi_R + w_R'/U vanishes). The rotation Q of the (0, k) plane with Q e_0 = z_c
+        and Q e_k = -s e_0 + c e_k (``_deflation``) makes the first column of Q^T F Q
+        zero, so its trailing block carries exactly the other eigenvalues. c and s are
+        formed directly (a reflector I - 2 v v^T / v^T v through z_c - e_1 would take
+        c ~ 1 / U as a difference of numbers near 1 and shift the eigenvalues by 5e-12).
         """
-        F0, _ = self._state
-        m = self.M.shape[0]
-        z = np.zeros(F0.shape[0])
-        z[0], z[m - 1] = 1.0, -self.U
-        z /= np.linalg.norm(z)
-        Q, _ = np.linalg.qr(np.column_stack([z, np.eye(len(z))[:, : len(z) - 1]]))
-        return Q * np.sign(Q[:, 0] @ z)
+        r = math.hypot(1.0, self.U)
+        return self.M.shape[0] - 1, 1.0 / r, -self.U / r
+
+    @cached_property
+    def _deflation(self) -> np.ndarray:
+        """The rotation Q of ``_plane`` as a matrix (its first column z_c)."""
+        k, c, s = self._plane
+        Q = np.eye(self._state[0].shape[0])
+        Q[[0, k, 0, k], [0, 0, k, k]] = c, s, -s, c
+        return Q
+
+    def _rotated(self, F: np.ndarray) -> np.ndarray:
+        """Q^T F Q for the rotation Q of ``_plane``: two rows, then two columns (O(n))."""
+        k, c, s = self._plane
+        G = F.copy()
+        G[0], G[k] = c * F[0] + s * F[k], c * F[k] - s * F[0]
+        B = G.copy()
+        B[:, 0], B[:, k] = c * G[:, 0] + s * G[:, k], c * G[:, k] - s * G[:, 0]
+        return B
 
     @cached_property
     def _affine(self) -> tuple[np.ndarray, np.ndarray]:
         F0, F1 = self._state
         if not self.free:
             return F0, F1
-        Q = self._deflation
-        B0, B1 = Q.T @ F0 @ Q, Q.T @ F1 @ Q
-        return B0[1:, 1:], B1[1:, 1:]
+        return self._rotated(F0)[1:, 1:], self._rotated(F1)[1:, 1:]
 
     @property
     def size(self) -> int:
@@ -226,7 +240,7 @@ class Aeroelastic:
         (an eigenvector's climb component is c y / lambda)."""
         F0, F1 = self._state
         Q = self._deflation
-        return (Q.T @ (F0 + q * F1) @ Q)[0, 1:]
+        return (Q[:, 0] @ (F0 + q * F1)) @ Q[:, 1:]
 
     def derivative_vectors(
         self, y: np.ndarray, u: np.ndarray, lam: complex, q: float
