@@ -44,6 +44,8 @@ def test_sweep_writes_table_and_plot(capsys, tmp_path) -> None:
         str(PROBLEMS / "or1.toml"),
         "--set",
         "layers[5].angle_deg=-10:10:3",
+        "--terms",
+        "80",  # a fixed level: three analyses a point instead of the six levels of auto
         "--out",
         str(tmp_path),
         "--json",
@@ -57,7 +59,7 @@ def test_sweep_writes_table_and_plot(capsys, tmp_path) -> None:
     assert out["plot"] == str(tmp_path / "sweep_layers_5__angle_deg.png")
     assert (tmp_path / "sweep_layers_5__angle_deg.png").stat().st_size > 10_000
     # the middle row is the nominal design
-    nominal = main(["flutter", str(PROBLEMS / "or1.toml"), "--json", "--no-plots"])
+    nominal = main(["flutter", str(PROBLEMS / "or1.toml"), "--terms", "80", "--json", "--no-plots"])
     assert nominal == 0
     q0 = json.loads(capsys.readouterr().out)["q_flutter"]
     assert out["rows"][1]["q_flutter"] == pytest.approx(q0, rel=1e-9)
