@@ -99,6 +99,9 @@ class Estimate:
         The quantities on each of those levels.
     reported : str
         The level whose values are reported.
+    stopped : str
+        Why ``terms = "auto"`` stopped short of the tolerance ("" when it reached it,
+        or for a fixed level): the end of the level sequence, or the next level failed.
     """
 
     error: np.ndarray
@@ -106,6 +109,7 @@ class Estimate:
     levels: tuple[str, ...]
     history: tuple[np.ndarray, ...]
     reported: str
+    stopped: str = ""
 
     @property
     def worst(self) -> float:
@@ -122,10 +126,10 @@ class Estimate:
         if self.within_tolerance:
             return None
         worst = "unknown" if not math.isfinite(self.worst) else f"{100 * self.worst:.2g} %"
+        advice = self.stopped or "raise ritz.terms or use terms = 'auto'"
         return (
             f"warning: estimated discretisation error of the {what} is {worst}, above the"
-            f" tolerance {100 * self.tolerance:.2g} % (level {self.reported}); raise"
-            " ritz.terms or use terms = 'auto'"
+            f" tolerance {100 * self.tolerance:.2g} % (level {self.reported}); {advice}"
         )
 
     def to_dict(self) -> dict:
@@ -138,6 +142,7 @@ class Estimate:
             "reported_level": self.reported,
             "levels": list(self.levels),
             "history": [[json_number(v) for v in h] for h in self.history],
+            "stopped": self.stopped,
         }
 
 
@@ -275,13 +280,23 @@ def refine(
         res = analyse(model)
         runs.append((ac, model, res, np.asarray(quantities(res), dtype=float)))
 
+    stopped = ""
     if aircraft.ritz.auto:
         run(aircraft)
         while True:
             nxt = finer(runs[-1][0])
             if nxt is None:
+                stopped = "the level sequence ends there"
                 break
-            run(nxt)
+            try:
+                run(nxt)
+            except AnalysisError as exc:
+                if len(runs) < 2:
+                    raise
+                # the finest levels of some planforms are ill-conditioned: report the
+                # finest level that worked, with its estimate and the reason
+                stopped = f"the next level, {nxt.ritz.label}, failed ({exc})"
+                break
             err = error_bound(_aligned([r[3] for r in runs]), _sizes(runs), len(runs) - 1)
             if len(runs) >= 3 and float(np.max(err, initial=0.0)) <= tol:
                 break
@@ -306,6 +321,7 @@ def refine(
         tuple(r[0].ritz.label for r in runs),
         tuple(history),
         runs[index][0].ritz.label,
+        stopped if float(np.max(err, initial=0.0)) > tol else "",
     )
     return Refined(runs[index][1], runs[index][2], est)
 

@@ -29,11 +29,12 @@ from mdo.refinement import (
     error_bound,
     finer,
     flutter_q,
+    refine,
     refined_flutter,
     refined_modes,
 )
 from mdo.structure.model import build_structural_model
-from mdo.structure.modes import free_vibration
+from mdo.structure.modes import AnalysisError, free_vibration
 
 DATA = Path(__file__).parent / "data"
 
@@ -202,6 +203,51 @@ def test_estimate_bounds_the_error_of_oscillating_variants(overrides: dict) -> N
         got = values(res.result)
         err = np.abs(got / ref[: len(got)] - 1.0)
         assert np.all(err <= res.estimate.error[: len(err)]), (err, res.estimate.error)
+
+
+def _slowly_converging(model) -> np.ndarray:
+    """A stand-in analysis: 1 + N^-0.2 in the number N of w functions (never within the
+    tolerance at any level of the sequence)."""
+    return np.array([1.0 + model.aircraft.ritz.terms**-0.2])
+
+
+def test_auto_reports_the_finest_level_that_worked_when_the_next_one_fails() -> None:
+    """The finest levels of some planforms are ill-conditioned (docs/verification.md):
+    ``auto`` keeps the levels that worked and says why it stopped, instead of failing."""
+    aircraft = load_problem(PROBLEMS / "or1.toml").aircraft
+
+    def analyse(model):
+        if model.aircraft.ritz.terms > 100:
+            raise AnalysisError("condensed stiffness matrix is indefinite")
+        return _slowly_converging(model)
+
+    res = refine(aircraft, None, analyse, lambda values: values)
+    assert res.model.aircraft.ritz.terms <= 100 < finer(res.model.aircraft).ritz.terms
+    assert not res.estimate.within_tolerance
+    stopped = f"the next level, {finer(res.model.aircraft).ritz.label}, failed"
+    assert res.estimate.stopped.startswith(stopped)
+    assert stopped in res.estimate.warning("flutter q")
+    assert res.estimate.to_dict()["stopped"] == res.estimate.stopped
+
+    def first_finer_fails(model):
+        if model.aircraft.ritz.terms > aircraft.ritz.terms:
+            raise AnalysisError("condensed stiffness matrix is indefinite")
+        return _slowly_converging(model)
+
+    with pytest.raises(AnalysisError):  # one level only, no estimate: the error itself
+        refine(aircraft, None, first_finer_fails, lambda values: values)
+
+
+def test_auto_says_when_the_level_sequence_ends_above_the_tolerance() -> None:
+    res = refine(
+        load_problem(PROBLEMS / "or1.toml").aircraft,
+        None,
+        _slowly_converging,
+        lambda values: values,
+    )
+    assert finer(res.model.aircraft) is None and not res.estimate.within_tolerance
+    assert res.estimate.stopped == "the level sequence ends there"
+    assert res.estimate.warning("frequencies").endswith("; the level sequence ends there")
 
 
 def test_missing_quantities_give_an_infinite_estimate() -> None:
