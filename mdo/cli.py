@@ -429,6 +429,7 @@ def cmd_check(args: argparse.Namespace) -> int:
                 "frequencies_hz": modes.result.frequencies_hz.tolist(),
                 "error_estimate": {"elastic_frequencies": modes.estimate.to_dict()},
                 "q_flutter": res_f.q_flutter if res_f else None,
+                "flutter_level": flutter.model.aircraft.ritz.label if flutter else None,
                 "q_flutter_error_estimate": flutter.estimate.to_dict() if flutter else None,
             },
             "fe": check.to_dict(),
@@ -441,14 +442,18 @@ def cmd_check(args: argparse.Namespace) -> int:
             modes.result.frequencies_hz,
             res_f.q_flutter if res_f else None,
             res_f.frequency_hz if res_f else None,
-            modes.model.aircraft.ritz.terms,
         ),
         end="",
     )
     print(
-        f"  Ritz: {modes.model.aircraft.ritz.label}, estimated error of the first elastic"
-        f" frequencies {100 * modes.estimate.worst:.2g} %"
-        + (f", of flutter q {100 * flutter.estimate.worst:.2g} %" if flutter else "")
+        f"  Ritz: frequencies on {modes.model.aircraft.ritz.label} (estimated error of the"
+        f" first elastic ones {100 * modes.estimate.worst:.2g} %)"
+        + (
+            f", flutter on {flutter.model.aircraft.ritz.label} (estimated error of q"
+            f" {100 * flutter.estimate.worst:.2g} %)"
+            if flutter
+            else ""
+        )
     )
     return 0
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
@@ -187,3 +188,22 @@ def test_missing_library_says_how_to_install(monkeypatch: pytest.MonkeyPatch) ->
     with pytest.raises(ImportError, match=r'pip install -e "\.\[fe\]"') as info:
         fecheck.fe_check(PROBLEMS / "or1.toml", meshes=(4,))
     assert isinstance(info.value, fecheck.FELibraryMissing)
+
+
+def test_check_command_names_the_level_of_each_ritz_value(capsys, monkeypatch) -> None:
+    """OR1's frequencies and flutter q come from different levels (8x10 and 12x15 since
+    the ninth session's error estimate): the text and the JSON name both."""
+    from mdo.cli import main
+
+    # the FE flutter sweep on 20 points (test_fuzz_inputs does the same)
+    monkeypatch.setattr(
+        fecheck, "flutter_onset", functools.partial(fecheck.flutter_onset, points=20)
+    )
+    path = str(PROBLEMS / "or1.toml")
+    assert main(["check", path, "--meshes", "6,8,10"]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert main(["check", path, "--meshes", "6,8,10", "--json"]) == 0
+    ritz = json.loads(capsys.readouterr().out)["ritz"]
+    assert ritz["level"] != ritz["flutter_level"]
+    assert f"frequencies on {ritz['level']} " in last
+    assert f"flutter on {ritz['flutter_level']} " in last
