@@ -100,8 +100,9 @@ class Estimate:
     reported : str
         The level whose values are reported.
     stopped : str
-        Why ``terms = "auto"`` stopped short of the tolerance ("" when it reached it,
-        or for a fixed level): the end of the level sequence, or the next level failed.
+        Why the estimate is above the tolerance although refining was the remedy: the
+        level sequence ends there, or the next level failed ("" otherwise, and where
+        the estimate is within the tolerance).
     """
 
     error: np.ndarray
@@ -311,8 +312,8 @@ def refine(
         if upper is not None:
             try:
                 run(upper)
-            except AnalysisError:
-                pass  # the finer level failed (e.g. qcf conditioning): estimate from below
+            except AnalysisError as exc:  # e.g. qcf conditioning: estimate from below
+                stopped = f"the next level, {upper.ritz.label}, failed ({exc})"
     history = _aligned([r[3] for r in runs])
     err = error_bound(history, _sizes(runs), index)
     est = Estimate(

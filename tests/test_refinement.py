@@ -289,3 +289,17 @@ def test_warning_when_the_estimate_exceeds_the_tolerance() -> None:
     res = refined_modes(problem.aircraft)
     msg = res.estimate.warning("first elastic frequencies")
     assert msg is not None and "above the tolerance 0.2 %" in msg
+
+
+def test_a_fixed_level_whose_finer_level_fails_names_the_cause() -> None:
+    """OR1 tailoring on 4x8+edge with a 4 x 4 Gauss rule (a case of test_fuzz_inputs):
+    the level analyses, its finer neighbour's mass matrix is not positive definite. The
+    level is reported, and its warning says that the next level failed and why (it was
+    LAPACK's message on a leading minor, an exit 3 that named no field)."""
+    overrides = {"ritz.terms": 20, "ritz.quadrature": [4, 4]}
+    problem = load_problem(PROBLEMS / "or1_tailoring.toml", overrides)
+    res = refined_flutter(problem.aircraft, problem.flight)
+    assert res.result.q_flutter is not None
+    nxt = finer(res.model.aircraft).ritz.label
+    assert res.estimate.stopped.startswith(f"the next level, {nxt}, failed (mass matrix is")
+    assert "ritz.quadrature" in res.estimate.warning("flutter q")

@@ -36,7 +36,7 @@ from mdo.aeroelastic.flutter import (
 from mdo.aeroelastic.roots import Aeroelastic, check_state, eigenvalue_near
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import StructuralModel
-from mdo.structure.modes import AnalysisError
+from mdo.structure.modes import AnalysisError, definite_eigh
 
 #: Elastic modes kept by the modal reduction of the flutter matrices. Fewer are not safe:
 #: on OR1 with the tailoring ply at 15 deg (tensor 12x15+edge) the unreduced model has a
@@ -70,10 +70,10 @@ def modal_reduction(
     k = 2 if free else 0
     n = M.shape[0] - k
     if n <= FULL_REDUCTION_SOLVE:
-        _, phi = scipy.linalg.eigh(Kc[k:, k:], M[k:, k:], check_finite=False)
+        _, phi = definite_eigh(Kc[k:, k:], M[k:, k:], check_finite=False)
         phi = phi[:, :count]
     else:
-        _, phi = scipy.linalg.eigh(Kc[k:, k:], M[k:, k:], subset_by_index=[0, count - 1])
+        _, phi = definite_eigh(Kc[k:, k:], M[k:, k:], subset_by_index=[0, count - 1])
     T = np.zeros((k + n, k + count))
     T[:k, :k] = np.eye(k)
     T[k:, k:] = phi

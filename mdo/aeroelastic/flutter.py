@@ -29,7 +29,7 @@ from mdo.aeroelastic.roots import (
     solve_roots,
 )
 from mdo.files import json_number
-from mdo.structure.modes import AnalysisError
+from mdo.structure.modes import AnalysisError, definite_eigh
 
 
 @dataclass(frozen=True)
@@ -780,7 +780,7 @@ def rigid_participation(ae: Aeroelastic, a: np.ndarray) -> float:
     """Fraction of |eta|^2 in the rigid-body modes, eta = Phi_0^T M a (q = 0 modes)."""
     if not ae.free:
         return 0.0
-    _, phi0 = scipy.linalg.eigh(ae.Kc, ae.M)
+    _, phi0 = definite_eigh(ae.Kc, ae.M)
     eta = phi0.T @ ae.M @ a
     return float(np.sum(np.abs(eta[:2]) ** 2) / np.sum(np.abs(eta) ** 2))
 
@@ -1137,7 +1137,7 @@ def flutter_search(
     notes : tuple of str
         Notes on the range (``searchable_range``) to keep with the result.
     """
-    lam0 = scipy.linalg.eigh(ae.Kc, ae.M, eigvals_only=True)
+    lam0 = definite_eigh(ae.Kc, ae.M, eigvals_only=True)
     k = 2 if ae.free else 0
     omega_1 = float(math.sqrt(max(lam0[k], 0.0)))
     if not omega_1 > 0.0:

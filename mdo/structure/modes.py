@@ -82,6 +82,19 @@ class Modes:
         }
 
 
+def definite_eigh(K: np.ndarray, M: np.ndarray, **options: Any) -> Any:
+    """``scipy.linalg.eigh(K, M, **options)`` of a symmetric-definite pair; AnalysisError
+    naming the likely causes when M is not positive definite (LAPACK's own message, its
+    leading minor, stays in the chained exception: ``MDO_DEBUG=1``)."""
+    try:
+        return scipy.linalg.eigh(K, M, **options)
+    except np.linalg.LinAlgError as exc:
+        raise AnalysisError(
+            "mass matrix is not positive definite: the Gauss rule (ritz.quadrature) is too"
+            " coarse for the level, or the trial functions are nearly linearly dependent"
+        ) from exc
+
+
 def generalized_eigh(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """Symmetric-definite eigenproblem K v = lam M v, ascending; raises AnalysisError.
 
@@ -97,10 +110,7 @@ def generalized_eigh(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarr
             f" {MAX_MASS_CONDITION:.0e}): the trial functions are nearly linearly dependent;"
             " use fewer terms or basis = 'legendre'"
         )
-    try:
-        lam, vec = scipy.linalg.eigh(K, M)
-    except np.linalg.LinAlgError as exc:
-        raise AnalysisError(f"mass matrix is not positive definite ({exc})") from exc
+    lam, vec = definite_eigh(K, M)
     return lam, vec, cond
 
 
