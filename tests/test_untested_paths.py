@@ -351,3 +351,18 @@ def test_flutter_bound_is_capped_at_beta_cap_times_the_baseline(
     assert f"above the bound {res.beta:.8g}" in res.reason
     assert res.optimum.q_flutter > res.beta * (1 + mo.VERIFY_RTOL)
     assert res.weight <= job.spec.weight_budget * (1 + 1e-10)
+
+
+def test_a_statically_unstable_baseline_is_an_analysis_error_not_a_crash(tmp_path: Path) -> None:
+    """AN1 tailoring swept 15 deg forward: the aircraft is statically unstable (its first
+    onset is the rigid pitch divergence at q = 0), so there is no flutter q to maximise.
+    ``mdo run`` ends with one line saying so and exit 3 (it was a ZeroDivisionError: the
+    NLP's bound is scaled by the baseline q)."""
+    path = _coarse_file(
+        tmp_path, "an1_tailoring", **{"midchord_sweep_deg = 0.0": "midchord_sweep_deg = -15.0"}
+    )
+    code, _, stderr = _main(["run", str(path), "--no-plots", "--out", str(tmp_path / "out")])
+    assert code == cli.EXIT_ANALYSIS == 3
+    (line,) = stderr.strip().splitlines()
+    assert line.startswith(f"error: {path}: analysis failed: the baseline design is unstable")
+    assert "statically unstable" in line and "fuselage.cg_root_chord_fraction" in line

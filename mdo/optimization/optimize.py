@@ -340,6 +340,12 @@ def _start(
             "the baseline design does not flutter below q_max: raise "
             "flight.q_max or flight.lambda_a_max"
         )
+    if spec.objective == "max-flutter" and baseline.q_flutter <= 0.0:
+        raise AnalysisError(
+            f"the baseline design is unstable from q = 0 ({baseline.description}): the"
+            " aircraft is statically unstable and there is no flutter q to maximise; move"
+            " the mass centre forward (fuselage.cg_root_chord_fraction)"
+        )
     if spec.objective == "max-flutter":
         q_ref = baseline.q_flutter
     else:  # the largest required q of the conditions (result.beta of a min-weight run)
