@@ -125,7 +125,8 @@ class Aeroelastic:
         return Q
 
     def _rotated(self, F: np.ndarray) -> np.ndarray:
-        """Q^T F Q for the rotation Q of ``_plane``: two rows, then two columns (O(n))."""
+        """Q^T F Q for the rotation Q of ``_plane``: two rows, then two columns, of a copy of
+        F (O(n^2) copying, no matrix products)."""
         k, c, s = self._plane
         G = F.copy()
         G[0], G[k] = c * F[0] + s * F[k], c * F[k] - s * F[0]
