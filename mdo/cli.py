@@ -385,9 +385,16 @@ def cmd_envelope(args: argparse.Namespace) -> int:
         for p in plots:
             print(f"  plot: {p}")
     if result.lacking:
+        static = all(p.q_flutter == 0.0 for p in result.lacking)
         print(
             f"error: {args.file}: below the required {100 * env.margin:g} % EAS flutter margin at "
-            + ", ".join(f"Mach {p.mach:g} ({100 * p.margin:+.1f} %)" for p in result.lacking),
+            + ", ".join(f"Mach {p.mach:g} ({100 * p.margin:+.1f} %)" for p in result.lacking)
+            + (
+                " (unstable from q = 0: the aircraft is statically unstable; move the mass"
+                " centre forward, fuselage.cg_root_chord_fraction)"
+                if static
+                else ""
+            ),
             file=sys.stderr,
         )
         return EXIT_NOT_CONVERGED

@@ -266,3 +266,21 @@ def test_cli_input_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     assert main(["envelope", str(bad), "--no-plots"]) == EXIT_INPUT
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line.startswith(f"error: {bad}: envelope.mach: ")
+
+
+def test_a_statically_unstable_aircraft_lacks_the_margin_everywhere_and_is_told_why(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The mass centre moved aft of the neutral point: every Mach number's first onset is
+    the rigid pitch divergence at q = 0 (margin -100 %), and the error line says why."""
+    path = _file(tmp_path, [2.0, 4.0])
+    text = path.read_text(encoding="utf-8")
+    line = next(s for s in text.splitlines() if s.startswith("cg_root_chord_fraction"))
+    path.write_text(text.replace(line, "cg_root_chord_fraction = 0.6"), encoding="utf-8")
+    args = ["envelope", str(path), "--terms", "20", "--basis", "legendre", "--no-plots"]
+    assert main(args) == EXIT_NOT_CONVERGED
+    captured = capsys.readouterr()
+    assert captured.out.count("divergence (rigid pitch") == 2
+    (line,) = [s for s in captured.err.splitlines() if s.startswith("error:")]
+    assert "Mach 2 (-100.0 %), Mach 4 (-100.0 %)" in line
+    assert "statically unstable" in line and "fuselage.cg_root_chord_fraction" in line
