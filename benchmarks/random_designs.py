@@ -10,8 +10,13 @@ above, so the measured error is, if anything, smaller than the true one). Prints
 row per design and a summary per wing: the designs whose error exceeds the estimate,
 the largest error / estimate and the largest errors.
 
+With ``--fe`` the default analysis is also compared with the independent Mindlin
+finite-element model of ``mdo check`` (``mdo.studies.fecheck``, meshes 20, 40, 60 with
+Richardson extrapolation, about 5 s a design): the largest Ritz - FE difference of the
+six frequencies and of the flutter q, beside the FE extrapolation's own uncertainty.
+
 Run: python benchmarks/random_designs.py [--designs N] [--seed S] [--wings or1,an1,is1]
-(about 2 minutes for the defaults, one BLAS thread).
+[--fe] (about 2 minutes for the defaults, one BLAS thread).
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from mdo.refinement import elastic_frequencies, finer, refined_flutter, refined_
 from mdo.structure.aircraft import Aircraft
 from mdo.structure.model import build_structural_model
 from mdo.structure.modes import AnalysisError, free_vibration
+from mdo.studies.fecheck import fe_check
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -91,10 +97,25 @@ def check(wing: str, overrides: dict[str, float]) -> dict | None:
     f = elastic_frequencies(modes.result)
     n = min(len(f), len(f_ref))
     return row | {
+        "f": f,
         "q_err": _q_error(flutter.result.q_flutter, fine_q),
         "f_err": np.abs(f[:n] / f_ref[:n] - 1.0),
         "f_est": modes.estimate.error[:n],
     }
+
+
+def against_fe(wing: str, overrides: dict[str, float], r: dict) -> str:
+    """Largest Ritz - FE differences of one design's default analysis (``--fe``)."""
+    fe = fe_check(ROOT / "problems" / f"{wing}.toml", (20, 40, 60), overrides=overrides)
+    f = r["f"]
+    n = min(len(f), len(fe.frequencies_hz))
+    df = float(np.max(np.abs(f[:n] / np.asarray(fe.frequencies_hz[:n]) - 1.0)))
+    ef = float(np.max(fe.frequency_errors[:n]))
+    dq = _q_error(r["q"], fe.q_flutter)
+    return (
+        f"  FE: f {100 * df:.3f} % (FE uncertainty {100 * ef:.3f} %),"
+        f" q {100 * dq:.3f} % (FE {100 * (fe.q_flutter_error or 0.0):.3f} %)"
+    )
 
 
 def main() -> None:
@@ -103,6 +124,7 @@ def main() -> None:
     parser.add_argument("--designs", type=int, default=15, help="designs per wing")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--wings", default="or1,an1,is1")
+    parser.add_argument("--fe", action="store_true", help="also compare with mdo check's FE")
     args = parser.parse_args()
     summary = []
     with threadpool_limits(limits=1, user_api="blas"):
@@ -115,8 +137,9 @@ def main() -> None:
                 f" {'max f err / est':>16}"
             )
             for k in range(args.designs):
+                overrides = variant(rng, wing)
                 try:
-                    r = check(wing, variant(rng, wing))
+                    r = check(wing, overrides)
                 except AnalysisError as exc:
                     print(f"{k:3d} analysis failed: {exc}")
                     continue
@@ -134,7 +157,9 @@ def main() -> None:
                 q = f"{r['q']:10.4g}" if r["q"] is not None else f"{'none':>10}"
                 print(
                     f"{k:3d} {r['level']:>18} {q} {100 * r['q_err']:7.3f}% {100 * r['q_est']:7.3f}%"
-                    f" {ratio_f:16.2f}" + ("  NOT BOUNDED" if over else "")
+                    f" {ratio_f:16.2f}"
+                    + ("  NOT BOUNDED" if over else "")
+                    + (against_fe(wing, overrides, r) if args.fe else "")
                 )
             q_ratio = [r["q_err"] / r["q_est"] for r in rows]
             f_ratio = [float(np.max(r["f_err"] / r["f_est"])) for r in rows]
