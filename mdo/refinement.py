@@ -36,7 +36,8 @@ estimate (docs/verification.md, "The estimate on random designs").
 
 An ``auto`` analysis starts at the file's level and refines until the
 estimate of the first elastic frequencies (or of the flutter q) is within the
-tolerance, and reports the finest level it computed. An explicit level is
+tolerance, after at least ``MIN_LEVELS`` levels, and reports the finest level it
+computed. An explicit level is
 analysed as given, its estimate from the next coarser and finer levels.
 ``tests/test_refinement.py`` checks that the estimate bounds the true error
 against converged independent references.
@@ -75,6 +76,12 @@ FLOOR = 5e-4
 #: convergence index for three or more grids (P. J. Roache, "Perspective: a method for
 #: uniform reporting of grid refinement studies", J. Fluids Eng. 116, 1994, 405-413).
 SAFETY = 1.25
+
+#: Levels ``terms = "auto"`` computes at least before it may stop. The first levels of
+#: the sequence can be pre-asymptotic: an OR1 variant's flutter q went 116.83, 116.76,
+#: 116.78 on 5x5, 6x6 and 7x7+edge (an estimate of 0.098 %), then 116.62 on 8x8, and
+#: converges to 116.56 (the 7x7 value 0.19 % off; benchmarks/random_designs.py).
+MIN_LEVELS = 4
 
 #: Elastic frequencies an estimate covers (the issue's "first six").
 FREQUENCY_COUNT = 6
@@ -299,7 +306,7 @@ def refine(
                 stopped = f"the next level, {nxt.ritz.label}, failed ({exc})"
                 break
             err = error_bound(_aligned([r[3] for r in runs]), _sizes(runs), len(runs) - 1)
-            if len(runs) >= 3 and float(np.max(err, initial=0.0)) <= tol:
+            if len(runs) >= MIN_LEVELS and float(np.max(err, initial=0.0)) <= tol:
                 break
         index = len(runs) - 1
     else:

@@ -184,10 +184,19 @@ OSCILLATING = [
         "layers[4].angle_deg": 1.0,
         "layers[5].angle_deg": 16.0,
     },
+    {  # stopped on its third level before MIN_LEVELS (0.19 % off, estimate 0.098 %)
+        "planform.midchord_sweep_deg": 29.5,
+        "planform.taper_ratio": 0.342,
+        "planform.aspect_ratio": 1.96,
+        "layers[2].angle_deg": 29.8,
+        "layers[3].angle_deg": -60.9,
+        "layers[4].angle_deg": -86.2,
+        "layers[5].angle_deg": -19.0,
+    },
 ]
 
 
-@pytest.mark.parametrize("overrides", OSCILLATING, ids=["sweep17", "sweep10"])
+@pytest.mark.parametrize("overrides", OSCILLATING, ids=["sweep17", "sweep10", "sweep30"])
 def test_estimate_bounds_the_error_of_oscillating_variants(overrides: dict) -> None:
     """The default flutter q and frequencies against the level three steps finer (whose
     own error only makes the measured one smaller: these levels converge from above)."""
