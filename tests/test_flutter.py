@@ -17,7 +17,6 @@ from mdo.aeroelastic.analysis import aeroelastic, analyse_flutter
 from mdo.aeroelastic.flutter import assignment, flutter_search, grid, static_crossing, track
 from mdo.aeroelastic.roots import Aeroelastic, solve_roots
 from mdo.problem import load_problem
-from mdo.refinement import refined_flutter
 from mdo.run import prepare
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import build_structural_model
@@ -392,14 +391,16 @@ def test_an_onset_followed_far_onto_the_unreduced_matrices_lists_no_truncated_cr
 
 
 def test_every_listed_crossing_is_a_sign_change_of_the_unreduced_model(monkeypatch) -> None:
-    """The forward-swept AN1 at its default level, searched on 24 modes (a truncation with
-    an artefact): the reduced search lists an onset of elastic mode 10 near 1462 lbf/in^2
-    that the unreduced matrices do not have; it is left out with a note, and every crossing
-    listed is where a root of the unreduced state matrix changes sign, the way its kind
-    says (all eigenvalues, 1e-7 either side)."""
+    """The forward-swept AN1 on tensor 7x9+edge (63 w functions, its default level until
+    the ninth session), searched on 24 modes (a truncation with an artefact): the reduced
+    search lists an onset of elastic mode 10 near 1462 lbf/in^2 that the unreduced matrices
+    do not have; it is left out with a note, and every crossing listed is where a root of
+    the unreduced state matrix changes sign, the way its kind says (all eigenvalues, 1e-7
+    either side)."""
     monkeypatch.setattr(analysis, "FLUTTER_MODES", 24)
-    problem = load_problem(PROBLEMS / "paper" / "an1_forward.toml")
-    model = refined_flutter(problem.aircraft, problem.flight).model
+    problem = load_problem(PROBLEMS / "paper" / "an1_forward.toml", {"ritz.terms": 63})
+    model = build_structural_model(problem.aircraft, problem.flight)
+    assert model.aircraft.ritz.label == "tensor 7x9+edge"
     reduced = aeroelastic(model, modes=24)
     assert reduced.basis is not None
     q = grid(problem.flight.q_max, problem.flight.q_points)
