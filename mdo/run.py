@@ -64,7 +64,12 @@ def prepare(path: str | Path, overrides: dict[str, Any] | None = None) -> Job:
     problem = load_problem(path, overrides)
     design = problem.spec.design
     if design is None:
-        raise ProblemError(path, "design", "a [design] section is required for mdo run")
+        raise ProblemError(
+            path,
+            "design",
+            "a [design] section is required: mdo run, allocate, plies and tradeoff optimize"
+            " or differentiate its design variables",
+        )
     _check_solver_options(path, design)
     groups = variable_groups(design)
     try:

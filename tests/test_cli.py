@@ -172,3 +172,15 @@ def test_analysis_commands_load_no_optional_heavy_module(command: str) -> None:
     argv = [sys.executable, "-c", STARTUP_PROBE, command, str(PROBLEMS / "or1.toml"), *HEAVY]
     done = subprocess.run(argv, capture_output=True, text=True, check=True)
     assert json.loads(done.stdout) == [0, []]
+
+
+@pytest.mark.parametrize("command", ["run", "allocate", "tradeoff", "plies"])
+def test_a_file_without_a_design_section_is_one_line_naming_it(command, capsys, tmp_path) -> None:
+    """Every command that optimizes or differentiates the design (the message named
+    ``mdo run`` whichever command it was)."""
+    extra = ["--budgets", "900:1000:2"] if command == "tradeoff" else []
+    path = str(PROBLEMS / "an1.toml")
+    assert main([command, path, *extra, "--out", str(tmp_path / "out")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"error: {path}: design: a [design] section is required: ")
+    assert not (tmp_path / "out").exists()
