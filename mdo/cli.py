@@ -323,6 +323,7 @@ def _envelope_altitude(point: MachPoint) -> str:
 def cmd_envelope(args: argparse.Namespace) -> int:
     """Matched-point flutter over the file's [envelope]; 4 when a Mach number lacks margin."""
     from mdo.aeroelastic.envelope import analyse_envelope
+    from mdo.aeroelastic.flutter import STATICALLY_UNSTABLE
     from mdo.files import write_atomic
 
     problem = _load(args.file, _overrides(args))
@@ -389,12 +390,7 @@ def cmd_envelope(args: argparse.Namespace) -> int:
         print(
             f"error: {args.file}: below the required {100 * env.margin:g} % EAS flutter margin at "
             + ", ".join(f"Mach {p.mach:g} ({100 * p.margin:+.1f} %)" for p in result.lacking)
-            + (
-                " (unstable from q = 0: the aircraft is statically unstable; move the mass"
-                " centre forward, fuselage.cg_root_chord_fraction)"
-                if static
-                else ""
-            ),
+            + (f" (unstable from q = 0: {STATICALLY_UNSTABLE})" if static else ""),
             file=sys.stderr,
         )
         return EXIT_NOT_CONVERGED

@@ -976,6 +976,14 @@ def grid(q_max: float, points: int) -> np.ndarray:
     return np.linspace(0.0, q_max, points)
 
 
+#: What a first onset at q = 0 means and what to change, for the messages of the commands
+#: that cannot go on from it (``mdo run`` max-flutter, ``mdo envelope``).
+STATICALLY_UNSTABLE = (
+    "the aircraft is statically unstable; move the mass centre forward"
+    " (fuselage.cg_root_chord_fraction)"
+)
+
+
 @dataclass(frozen=True)
 class FlutterResult:
     """Outcome of a flutter search.

@@ -128,10 +128,9 @@ class Aeroelastic:
         """Q^T F Q for the rotation Q of ``_plane``: two rows, then two columns, of a copy of
         F (O(n^2) copying, no matrix products)."""
         k, c, s = self._plane
-        G = F.copy()
-        G[0], G[k] = c * F[0] + s * F[k], c * F[k] - s * F[0]
-        B = G.copy()
-        B[:, 0], B[:, k] = c * G[:, 0] + s * G[:, k], c * G[:, k] - s * G[:, 0]
+        B = F.copy()
+        B[0], B[k] = c * F[0] + s * F[k], c * F[k] - s * F[0]
+        B[:, 0], B[:, k] = c * B[:, 0] + s * B[:, k], c * B[:, k] - s * B[:, 0]
         return B
 
     @cached_property

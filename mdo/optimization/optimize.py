@@ -30,7 +30,7 @@ import numpy as np
 from mdo.aeroelastic.aerodynamics import Flight
 from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.aeroelastic.envelope import MachPoint
-from mdo.aeroelastic.flutter import FlutterResult
+from mdo.aeroelastic.flutter import STATICALLY_UNSTABLE, FlutterResult
 from mdo.files import json_number
 from mdo.optimization.convex import Projection, minimum_gauge_design, project, scp
 from mdo.optimization.design import DesignSpace, laminate_weight_vector
@@ -342,9 +342,8 @@ def _start(
         )
     if spec.objective == "max-flutter" and baseline.q_flutter <= 0.0:
         raise AnalysisError(
-            f"the baseline design is unstable from q = 0 ({baseline.description}): the"
-            " aircraft is statically unstable and there is no flutter q to maximise; move"
-            " the mass centre forward (fuselage.cg_root_chord_fraction)"
+            f"the baseline design is unstable from q = 0 ({baseline.description}), so there"
+            f" is no flutter q to maximise: {STATICALLY_UNSTABLE}"
         )
     if spec.objective == "max-flutter":
         q_ref = baseline.q_flutter
