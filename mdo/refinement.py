@@ -87,6 +87,7 @@ MIN_LEVELS = 4
 FREQUENCY_COUNT = 6
 
 R = TypeVar("R")
+S = TypeVar("S")
 
 
 @dataclass(frozen=True)
@@ -259,11 +260,49 @@ def coarser(aircraft: Aircraft) -> Aircraft | None:
     return at_level(aircraft, levels.neighbour(aircraft.planform, aircraft.layers, ritz, i - 1))
 
 
+@dataclass(frozen=True)
+class Continuation(Generic[R, S]):
+    """A cheaper way to the quantities of a neighbouring level than analysing it afresh.
+
+    Attributes
+    ----------
+    seed : callable
+        Result of a full analysis -> the state to continue (None: nothing to continue).
+    step : callable
+        (model of another level, state) -> the state continued onto that model (None when
+        it cannot be: that level is then analysed in full).
+    values : callable
+        State -> the 1-D array of quantities the estimate covers.
+    """
+
+    seed: Callable[[R], S | None]
+    step: Callable[[StructuralModel, S], S | None]
+    values: Callable[[S], np.ndarray]
+
+
+@dataclass(frozen=True)
+class _Run(Generic[R, S]):
+    """One level: its aircraft and model, the full result (None where continued), the
+    quantities and the state a continuation carries on from."""
+
+    aircraft: Aircraft
+    model: StructuralModel
+    result: R | None
+    values: np.ndarray
+    state: S | None
+
+
+#: Relative difference within which a continued quantity is the full analysis's: both
+#: are refined to 1e-12 (``refine_crossing``), so anything larger is another crossing.
+SAME_QUANTITY = 1e-8
+
+
 def refine(
     aircraft: Aircraft,
     flight: Flight | None,
     analyse: Callable[[StructuralModel], R],
     quantities: Callable[[R], np.ndarray],
+    continuation: Continuation[R, S] | None = None,
 ) -> Refined[R]:
     """Analyse ``aircraft`` on the levels its options ask for and estimate the error.
 
@@ -279,63 +318,100 @@ def refine(
         Model -> result.
     quantities : callable
         Result -> the 1-D array of quantities the estimate covers.
+    continuation : Continuation or None
+        With one, every level but the reported one is continued from the level below
+        (or, for the neighbours of an explicit level, from that level) where it can be.
+        An ``auto`` procedure then analyses the level it stops at in full; where that
+        analysis does not give the continued quantities (another crossing, say), every
+        level is analysed in full as without a continuation.
     """
-    tol = aircraft.ritz.tolerance
-    runs: list[tuple[Aircraft, StructuralModel, R, np.ndarray]] = []
 
-    def run(ac: Aircraft) -> None:
+    def run(ac: Aircraft, start: S | None = None) -> _Run[R, S]:
         model = build_structural_model(ac, flight)
-        res = analyse(model)
-        runs.append((ac, model, res, np.asarray(quantities(res), dtype=float)))
-
-    stopped = ""
-    if aircraft.ritz.auto:
-        run(aircraft)
-        while True:
-            nxt = finer(runs[-1][0])
-            if nxt is None:
-                stopped = "the level sequence ends there"
-                break
+        if start is not None and continuation is not None:
             try:
-                run(nxt)
-            except AnalysisError as exc:
-                if len(runs) < 2:
-                    raise
-                # the finest levels of some planforms are ill-conditioned: report the
-                # finest level that worked, with its estimate and the reason
-                stopped = f"the next level, {nxt.ritz.label}, failed ({exc})"
-                break
-            err = error_bound(_aligned([r[3] for r in runs]), _sizes(runs), len(runs) - 1)
-            if len(runs) >= MIN_LEVELS and float(np.max(err, initial=0.0)) <= tol:
-                break
+                state = continuation.step(model, start)
+            except AnalysisError:
+                state = None  # analysed in full below: that says whether the level works
+            if state is not None:
+                return _Run(ac, model, None, _array(continuation.values(state)), state)
+        res = analyse(model)
+        seed = None if continuation is None else continuation.seed(res)
+        return _Run(ac, model, res, _array(quantities(res)), seed)
+
+    if aircraft.ritz.auto:
+        runs, stopped = _auto_levels(aircraft, run, continuation is not None)
+        last = runs[-1]
+        if last.result is None:  # continued: the reported level is analysed in full
+            runs[-1] = run(last.aircraft)
+            if not _same(runs[-1].values, last.values):
+                runs, stopped = _auto_levels(aircraft, run, False)
         index = len(runs) - 1
     else:
+        level = run(aircraft)
+        runs, stopped = [], ""
         lower = coarser(aircraft)
         if lower is not None:
-            run(lower)
-        run(aircraft)
+            runs.append(run(lower, level.state))
+        runs.append(level)
         index = len(runs) - 1
         upper = finer(aircraft)
         if upper is not None:
             try:
-                run(upper)
+                runs.append(run(upper, level.state))
             except AnalysisError as exc:  # e.g. qcf conditioning: estimate from below
                 stopped = f"the next level, {upper.ritz.label}, failed ({exc})"
-    history = _aligned([r[3] for r in runs])
+    history = _aligned([r.values for r in runs])
     err = error_bound(history, _sizes(runs), index)
     est = Estimate(
         err,
-        tol,
-        tuple(r[0].ritz.label for r in runs),
+        aircraft.ritz.tolerance,
+        tuple(r.aircraft.ritz.label for r in runs),
         tuple(history),
-        runs[index][0].ritz.label,
-        stopped if float(np.max(err, initial=0.0)) > tol else "",
+        runs[index].aircraft.ritz.label,
+        stopped if float(np.max(err, initial=0.0)) > aircraft.ritz.tolerance else "",
     )
-    return Refined(runs[index][1], runs[index][2], est)
+    return Refined(runs[index].model, runs[index].result, est)
 
 
-def _sizes(runs: list) -> list[int]:
-    return [r[0].ritz.terms for r in runs]
+def _auto_levels(
+    aircraft: Aircraft, run: Callable[..., _Run], continued: bool
+) -> tuple[list[_Run], str]:
+    """The levels of an ``auto`` procedure from the file's, refined until the estimate of
+    the finest is within the tolerance after at least MIN_LEVELS levels (or the sequence
+    ends, or the next level fails), and why it stopped above the tolerance ("" if not).
+    With ``continued`` each level after the first is continued from the one below."""
+    runs = [run(aircraft)]
+    while True:
+        nxt = finer(runs[-1].aircraft)
+        if nxt is None:
+            return runs, "the level sequence ends there"
+        try:
+            runs.append(run(nxt, runs[-1].state if continued else None))
+        except AnalysisError as exc:
+            if len(runs) < 2:
+                raise
+            # the finest levels of some planforms are ill-conditioned: report the
+            # finest level that worked, with its estimate and the reason
+            return runs, f"the next level, {nxt.ritz.label}, failed ({exc})"
+        err = error_bound(_aligned([r.values for r in runs]), _sizes(runs), len(runs) - 1)
+        if len(runs) >= MIN_LEVELS and float(np.max(err, initial=0.0)) <= aircraft.ritz.tolerance:
+            return runs, ""
+
+
+def _array(values: np.ndarray) -> np.ndarray:
+    return np.asarray(values, dtype=float)
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """True when two arrays of quantities agree to SAME_QUANTITY (NaN only with NaN)."""
+    return a.shape == b.shape and bool(
+        np.allclose(a, b, rtol=SAME_QUANTITY, atol=0.0, equal_nan=True)
+    )
+
+
+def _sizes(runs: list[_Run]) -> list[int]:
+    return [r.aircraft.ritz.terms for r in runs]
 
 
 def _aligned(values: list[np.ndarray]) -> list[np.ndarray]:
@@ -363,6 +439,7 @@ def refined_flutter(
     aircraft: Aircraft, flight: Flight, q_max: float | None = None
 ) -> Refined[FlutterResult]:
     """Flutter search with the error of the flutter (or divergence) q estimated."""
-    from mdo.aeroelastic.analysis import analyse_flutter
+    from mdo.aeroelastic.analysis import analyse_flutter, continued_onset, first_onset
 
-    return refine(aircraft, flight, lambda m: analyse_flutter(m, q_max=q_max), flutter_q)
+    onset_q = Continuation(first_onset, continued_onset, lambda onset: np.array([onset.q]))
+    return refine(aircraft, flight, lambda m: analyse_flutter(m, q_max=q_max), flutter_q, onset_q)

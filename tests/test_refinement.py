@@ -25,6 +25,7 @@ from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.problem import load_problem
 from mdo.refinement import (
     FLOOR,
+    Continuation,
     elastic_frequencies,
     error_bound,
     finer,
@@ -312,3 +313,67 @@ def test_a_fixed_level_whose_finer_level_fails_names_the_cause() -> None:
     nxt = finer(res.model.aircraft).ritz.label
     assert res.estimate.stopped.startswith(f"the next level, {nxt}, failed (mass matrix is")
     assert "ritz.quadrature" in res.estimate.warning("flutter q")
+
+
+def _levels_of(aircraft, labels):
+    """The aircraft on each level of ``labels`` (in order), from the finer sequence."""
+    out, ac = [], aircraft
+    while ac is not None and len(out) < len(labels):
+        if ac.ritz.label in labels:
+            out.append(ac)
+        ac = finer(ac)
+    return out
+
+
+@pytest.mark.parametrize("name", ["or1", "paper/is1_clamped"])
+def test_continued_levels_give_the_q_of_their_own_search(name: str) -> None:
+    """The levels below the reported one are continued from the level below
+    (``continued_onset``) instead of searched: each q of the history is the q a full
+    search of that level finds (a free bending-torsion onset; a clamped divergence)."""
+    problem = load_problem(PROBLEMS / f"{name}.toml")
+    res = refined_flutter(problem.aircraft, problem.flight)
+    levels = _levels_of(problem.aircraft, res.estimate.levels)
+    assert len(levels) == len(res.estimate.levels) >= 4
+    for ac, continued in zip(levels, res.estimate.history, strict=True):
+        searched = analyse_flutter(build_structural_model(ac, problem.flight)).q_flutter
+        assert continued[0] == pytest.approx(searched, rel=1e-9)
+
+
+def _converging(model) -> np.ndarray:
+    """A stand-in analysis: 1 + N^-1 in the number N of w functions."""
+    return np.array([1.0 + 1.0 / model.aircraft.ritz.terms])
+
+
+def test_a_continuation_the_reported_level_contradicts_is_replaced_by_full_analyses() -> None:
+    """The reported level is analysed in full. When that analysis does not give the
+    continued value (the continuation followed another crossing), every level is
+    analysed in full, so the history is the full analyses'; when it does, only the
+    first and the reported level are analysed."""
+    aircraft = load_problem(PROBLEMS / "or1.toml").aircraft
+    calls: list[int] = []
+
+    def analyse(model):
+        calls.append(model.aircraft.ritz.terms)
+        return _converging(model)
+
+    def run(offset: float):
+        calls.clear()
+        cont = Continuation(
+            seed=lambda values: values,
+            step=lambda model, _: _converging(model) + offset,
+            values=lambda values: values,
+        )
+        return refine(aircraft, None, analyse, lambda values: values, cont)
+
+    agreeing = run(0.0)
+    levels = agreeing.estimate.levels
+    assert len(calls) == 2 and calls[0] == aircraft.ritz.terms
+    assert agreeing.estimate.reported == levels[-1]
+
+    contradicted = run(1e-3)
+    full = refine(aircraft, None, _converging, lambda values: values)
+    assert contradicted.estimate.levels == full.estimate.levels
+    assert np.array_equal(np.ravel(contradicted.estimate.history), np.ravel(full.estimate.history))
+    assert np.array_equal(contradicted.estimate.error, full.estimate.error)
+    terms = [ac.ritz.terms for ac in _levels_of(aircraft, full.estimate.levels)]
+    assert len(calls) == 2 + len(terms) and calls[2:] == terms  # first, reported, then all

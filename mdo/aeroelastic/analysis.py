@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -36,7 +37,7 @@ from mdo.aeroelastic.flutter import (
 from mdo.aeroelastic.roots import Aeroelastic, check_state, eigenvalue_near
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
 from mdo.structure.model import StructuralModel
-from mdo.structure.modes import AnalysisError, definite_eigh
+from mdo.structure.modes import AnalysisError, check_definite_mass, definite_eigh
 
 #: Elastic modes kept by the modal reduction of the flutter matrices. Fewer are not safe:
 #: on OR1 with the tailoring ply at 15 deg (tensor 12x15+edge) the unreduced model has a
@@ -390,6 +391,47 @@ def near_miss_unstable(full: Aeroelastic, res: FlutterResult) -> bool:
                 if eigenvalue_near(full, qa + t * h, guess).real > 0.0:
                     return True
     return False
+
+
+@dataclass(frozen=True)
+class Onset:
+    """A first onset of instability: its dynamic pressure q and its root lam [1/s]."""
+
+    q: float
+    lam: complex
+
+
+def first_onset(res: FlutterResult) -> Onset | None:
+    """The first onset of ``res`` at q > 0 (None without one, or from q = 0)."""
+    if not _has_onset(res):
+        return None
+    onset = next(c for c in res.crossings if c.kind == "onset")
+    return Onset(onset.q, onset.lam)
+
+
+def continued_onset(model: StructuralModel, onset: Onset) -> Onset | None:
+    """``onset``, found on another level of the same wing, continued onto ``model``'s
+    unreduced matrices, or None when it cannot be.
+
+    The root nearest onset.lam at onset.q is followed in q until its damping changes
+    sign (``_followed_crossing``, within TRUNCATION_FOLLOW): the same crossing on this
+    level, refined to the q of ``refine_crossing``, at the cost of a few shifted
+    solves instead of a search from q = 0. It is not a search: it cannot see another,
+    lower onset of this level, so it serves the levels whose only use is the
+    level-to-level change of q (``mdo.refinement``), and the level reported is always
+    searched in full. None when the root does not cross within that range, crosses
+    towards stability, or a solve fails; AnalysisError when the mass matrix is not
+    positive definite (as in the full analysis, whose eigenproblems see it).
+    """
+    full = aeroelastic(model, modes=None)
+    check_definite_mass(full.M)
+    try:
+        got = _followed_crossing(full, onset.q, onset.lam, _farthest_step(TRUNCATION_FOLLOW))
+    except AnalysisError:
+        return None
+    if got is None or not got[2] or got[0] <= 0.0:
+        return None
+    return Onset(got[0], got[1])
 
 
 def _has_onset(res: FlutterResult) -> bool:

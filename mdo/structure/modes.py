@@ -82,6 +82,13 @@ class Modes:
         }
 
 
+#: The error of a mass matrix that is not positive definite.
+INDEFINITE_MASS = (
+    "mass matrix is not positive definite: the Gauss rule (ritz.quadrature) is too"
+    " coarse for the level, or the trial functions are nearly linearly dependent"
+)
+
+
 def definite_eigh(K: np.ndarray, M: np.ndarray, **options: Any) -> Any:
     """``scipy.linalg.eigh(K, M, **options)`` of a symmetric-definite pair; AnalysisError
     naming the likely causes when M is not positive definite (LAPACK's own message, its
@@ -89,10 +96,16 @@ def definite_eigh(K: np.ndarray, M: np.ndarray, **options: Any) -> Any:
     try:
         return scipy.linalg.eigh(K, M, **options)
     except np.linalg.LinAlgError as exc:
-        raise AnalysisError(
-            "mass matrix is not positive definite: the Gauss rule (ritz.quadrature) is too"
-            " coarse for the level, or the trial functions are nearly linearly dependent"
-        ) from exc
+        raise AnalysisError(INDEFINITE_MASS) from exc
+
+
+def check_definite_mass(M: np.ndarray) -> None:
+    """AnalysisError (``definite_eigh``'s) unless M is positive definite: its Cholesky
+    factorisation, for analyses that solve no symmetric eigenproblem."""
+    try:
+        scipy.linalg.cholesky(M, lower=True, check_finite=False)
+    except np.linalg.LinAlgError as exc:
+        raise AnalysisError(INDEFINITE_MASS) from exc
 
 
 def generalized_eigh(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
