@@ -326,8 +326,10 @@ def refine(
         level is analysed in full as without a continuation.
     """
 
-    def run(ac: Aircraft, start: S | None = None) -> _Run[R, S]:
-        model = build_structural_model(ac, flight)
+    def run(
+        ac: Aircraft, start: S | None = None, model: StructuralModel | None = None
+    ) -> _Run[R, S]:
+        model = model or build_structural_model(ac, flight)
         if start is not None and continuation is not None:
             try:
                 state = continuation.step(model, start)
@@ -343,7 +345,7 @@ def refine(
         runs, stopped = _auto_levels(aircraft, run, continuation is not None)
         last = runs[-1]
         if last.result is None:  # continued: the reported level is analysed in full
-            runs[-1] = run(last.aircraft)
+            runs[-1] = run(last.aircraft, model=last.model)
             if not _same(runs[-1].values, last.values):
                 runs, stopped = _auto_levels(aircraft, run, False)
         index = len(runs) - 1

@@ -11,7 +11,9 @@ direct computation it replaces or a closed form; no wall-clock assertions.
 * ``refine_crossing`` stops once Newton's step is below the tolerance;
 * conjugate branches are not refined twice, and a coalesced pair (equal frequencies) is
   no frequency swap for the hidden-coalescence search;
-* ``_labels`` names the roots as the one-by-one rule.
+* ``_labels`` names the roots as the one-by-one rule;
+* ``StructuralModel.evaluate`` keeps its last evaluation: the same design gives the
+  same read-only arrays, another p or flight condition is evaluated afresh.
 """
 
 from __future__ import annotations
@@ -235,3 +237,24 @@ def test_roots_take_keeps_vectors_with_their_roots(an1_model) -> None:
         A = ae.state_matrix(sw.q[k])[0]
         residual = A @ samples[k].right - samples[k].right * samples[k].lam
         assert np.max(np.abs(residual)) < 1e-8 * np.linalg.norm(A, 1)
+
+
+def test_the_kept_evaluation_is_the_evaluation_of_its_design_and_flight() -> None:
+    from mdo.structure.model import LAST_EVALUATION, build_structural_model
+
+    problem = load_problem(PROBLEMS / "or1.toml", {"ritz.terms": 20})
+    model = build_structural_model(problem.aircraft, problem.flight)
+    first = model.evaluate()
+    assert model.evaluate()["KA"] is first["KA"]  # kept, not recomputed
+    with pytest.raises(ValueError, match="read-only"):
+        first["M"][0, 0] = 0.0
+    p = model.p0.copy()
+    p[model.layout.angle[0]] += 5.0
+    other = model.evaluate(p)
+    assert not np.array_equal(other["Kc"], first["Kc"])
+    faster = dataclasses.replace(problem.flight, mach=2 * problem.flight.mach)
+    at_mach = dataclasses.replace(model, flight=faster).evaluate(p)
+    assert not np.array_equal(at_mach["KA"], other["KA"])
+    model.space.memo.pop(LAST_EVALUATION)
+    for key, value in model.evaluate().items():  # afresh: the same numbers
+        assert np.array_equal(value, first[key])

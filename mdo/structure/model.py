@@ -315,13 +315,36 @@ class StructuralModel:
         return {k: np.array(v) for k, v in out.items()}
 
     def evaluate(self, p: np.ndarray | None = None) -> dict[str, Any]:
-        """Numeric matrices and mass properties at p (default: nominal)."""
+        """Numeric matrices and mass properties at p (default: nominal).
+
+        The last evaluation is kept (in the trial space's memo, by the aircraft, the flight
+        condition and p): analyses of one design that each start from the matrices (the
+        auto procedure's continued level and its full search, the modes beside the
+        flutter of ``mdo flutter``) evaluate them once. The arrays are read-only, so that
+        no caller can change what the next one gets.
+        """
         p = self.p0 if p is None else np.asarray(p, dtype=float).ravel()
+        key = (self.aircraft, self.flight, p.tobytes())
+        last = self.space.memo.get(LAST_EVALUATION)
+        if last is not None and last[0][0] is key[0] and last[0][1] is key[1]:
+            if last[0][2] == key[2]:
+                return dict(last[1])
         out = self._matrices(p)
-        return {
-            k: np.asarray(out[k], dtype=float) if k in MATRICES else float(out[k])
+        values = {
+            k: _read_only(np.asarray(out[k], dtype=float)) if k in MATRICES else float(out[k])
             for k in self.output_names
         }
+        self.space.memo[LAST_EVALUATION] = (key, values)
+        return dict(values)
+
+
+#: Key of ``StructuralModel.evaluate``'s last evaluation in the trial space's memo.
+LAST_EVALUATION = "last evaluation"
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
 
 
 def build_structural_model(aircraft: Aircraft, flight: Flight | None = None) -> StructuralModel:
