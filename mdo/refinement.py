@@ -322,13 +322,19 @@ def refine(
         With one, every level but the reported one is continued from the level below
         (or, for the neighbours of an explicit level, from that level) where it can be.
         An ``auto`` procedure then analyses the level it stops at in full; where that
-        analysis does not give the continued quantities (another crossing, say), every
-        level is analysed in full as without a continuation.
+        analysis does not give the continued quantities (another crossing, say), or
+        gives nothing to continue from (``seed`` None: e.g. a stable branch near
+        instability, where another level can have another first onset), every level is
+        analysed in full as without a continuation.
     """
+
+    analysed: dict[str, _Run[R, S]] = {}  # the levels analysed in full, by label
 
     def run(
         ac: Aircraft, start: S | None = None, model: StructuralModel | None = None
     ) -> _Run[R, S]:
+        if start is None and ac.ritz.label in analysed:  # the fallback's levels done before
+            return analysed[ac.ritz.label]
         model = model or build_structural_model(ac, flight)
         if start is not None and continuation is not None:
             try:
@@ -339,14 +345,15 @@ def refine(
                 return _Run(ac, model, None, _array(continuation.values(state)), state)
         res = analyse(model)
         seed = None if continuation is None else continuation.seed(res)
-        return _Run(ac, model, res, _array(quantities(res)), seed)
+        analysed[ac.ritz.label] = _Run(ac, model, res, _array(quantities(res)), seed)
+        return analysed[ac.ritz.label]
 
     if aircraft.ritz.auto:
         runs, stopped = _auto_levels(aircraft, run, continuation is not None)
         last = runs[-1]
         if last.result is None:  # continued: the reported level is analysed in full
             runs[-1] = run(last.aircraft, model=last.model)
-            if not _same(runs[-1].values, last.values):
+            if runs[-1].state is None or not _same(runs[-1].values, last.values):
                 runs, stopped = _auto_levels(aircraft, run, False)
         index = len(runs) - 1
     else:

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS, ROOT
 
-from mdo.aeroelastic.analysis import analyse_flutter
+from mdo.aeroelastic.analysis import analyse_flutter, continued_onset, first_onset
 from mdo.problem import load_problem
 from mdo.refinement import (
     FLOOR,
@@ -346,9 +346,10 @@ def _converging(model) -> np.ndarray:
 
 def test_a_continuation_the_reported_level_contradicts_is_replaced_by_full_analyses() -> None:
     """The reported level is analysed in full. When that analysis does not give the
-    continued value (the continuation followed another crossing), every level is
-    analysed in full, so the history is the full analyses'; when it does, only the
-    first and the reported level are analysed."""
+    continued value (the continuation followed another crossing), or nothing to continue
+    from, every level is analysed in full (each once: the two analysed before are kept),
+    so the history is the full analyses'; when it does, only the first and the reported
+    level are analysed."""
     aircraft = load_problem(PROBLEMS / "or1.toml").aircraft
     calls: list[int] = []
 
@@ -365,10 +366,24 @@ def test_a_continuation_the_reported_level_contradicts_is_replaced_by_full_analy
         )
         return refine(aircraft, None, analyse, lambda values: values, cont)
 
+    def full_history():
+        return refine(aircraft, None, _converging, lambda values: values).estimate.history
+
     agreeing = run(0.0)
     levels = agreeing.estimate.levels
     assert len(calls) == 2 and calls[0] == aircraft.ritz.terms
     assert agreeing.estimate.reported == levels[-1]
+
+    calls.clear()  # a reported level with nothing to continue from: every level searched
+    no_seed = Continuation(
+        seed=lambda values: None if values[0] < 1.0 + 1.0 / 80 else values,
+        step=lambda model, _: _converging(model),
+        values=lambda values: values,
+    )
+    unseeded = refine(aircraft, None, analyse, lambda values: values, no_seed)
+    assert np.array_equal(np.ravel(unseeded.estimate.history), np.ravel(full_history()))
+    terms = [ac.ritz.terms for ac in _levels_of(aircraft, unseeded.estimate.levels)]
+    assert sorted(calls) == terms  # each level once
 
     contradicted = run(1e-3)
     full = refine(aircraft, None, _converging, lambda values: values)
@@ -376,4 +391,34 @@ def test_a_continuation_the_reported_level_contradicts_is_replaced_by_full_analy
     assert np.array_equal(np.ravel(contradicted.estimate.history), np.ravel(full.estimate.history))
     assert np.array_equal(contradicted.estimate.error, full.estimate.error)
     terms = [ac.ritz.terms for ac in _levels_of(aircraft, full.estimate.levels)]
-    assert len(calls) == 2 + len(terms) and calls[2:] == terms  # first, reported, then all
+    assert len(calls) == len(set(calls)) and set(terms) <= set(calls)  # each level once
+    assert len(calls) > 2
+
+
+@pytest.mark.parametrize(("angle", "window"), [(14.0, False), (15.0, True)])
+def test_a_window_that_opens_on_a_continued_level_is_searched(angle: float, window: bool) -> None:
+    """OR1 with the tailoring ply at 15 deg: below the bending-torsion onset the
+    rigid-pitch damping has a maximum at -2e-3 |lambda| on the first level (5x6), -9e-5 on
+    the next two, and from 8x10 on a body-freedom window opens there. The maximum is
+    followed onto each continued level (``continued_onset``), so 8x10 is searched and its
+    first onset, the window's, is continued from there. At 14 deg the maximum stays near
+    -1e-2 and only the first and the reported level are searched. Either way the levels,
+    the q and the history are those of every level searched."""
+    problem = load_problem(PROBLEMS / "or1.toml", {"layers.5.angle_deg": angle})
+    first = analyse_flutter(build_structural_model(problem.aircraft, problem.flight))
+    assert len(first_onset(first).humps) == 1 and first.mechanism == "bending-torsion"
+    searches: list[int] = []
+
+    def analyse(model):
+        searches.append(model.aircraft.ritz.terms)
+        return analyse_flutter(model)
+
+    cont = Continuation(first_onset, continued_onset, lambda onset: np.array([onset.q]))
+    res = refine(problem.aircraft, problem.flight, analyse, flutter_q, cont)
+    terms = [ac.ritz.terms for ac in _levels_of(problem.aircraft, res.estimate.levels)]
+    assert searches == ([terms[0], terms[3], terms[-1]] if window else [terms[0], terms[-1]])
+    assert (res.result.mechanism == "body-freedom") == window
+    full = refine(problem.aircraft, problem.flight, analyse_flutter, flutter_q)
+    assert res.estimate.levels == full.estimate.levels
+    assert res.result.q_flutter == full.result.q_flutter
+    assert np.allclose(np.ravel(res.estimate.history), np.ravel(full.estimate.history), rtol=1e-9)

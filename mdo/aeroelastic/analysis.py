@@ -29,6 +29,7 @@ from mdo.aeroelastic.flutter import (
     flutter_search,
     grid,
     hermite_maximum,
+    hump_peak,
     is_real_root,
     refine_crossing,
     searchable_range,
@@ -368,14 +369,37 @@ def near_miss_unstable(full: Aeroelastic, res: FlutterResult) -> bool:
     """True when a near miss of the reduced search is unstable on the unreduced matrices.
 
     A near miss is a stable interval of one branch whose exact derivatives say its
-    damping has a maximum inside (d Re/dq > 0 at the lower end, < 0 at the upper) and
-    whose cubic Hermite estimate of that maximum lies within NEAR_MISS |lambda| below
-    zero: the truncation can hide a window of instability there that no check near the
-    onset sees. The root nearest the interpolated one at the estimated maximum is found
-    on ``full`` (``eigenvalue_near``); ``analyse_flutter`` searches again on more modes
-    when it is unstable. Conjugate branches count once (Im >= 0).
+    damping has a maximum inside (``_humps``) and whose cubic Hermite estimate of that
+    maximum lies within NEAR_MISS |lambda| below zero: the truncation can hide a window
+    of instability there that no check near the onset sees. The root nearest the
+    interpolated one at the estimated maximum is found on ``full``
+    (``eigenvalue_near``); ``analyse_flutter`` searches again on more modes when it is
+    unstable.
     """
-    sw = res.sweep
+    for hump in _humps(res):
+        if hump.peak >= -NEAR_MISS * hump.size:
+            if eigenvalue_near(full, hump.q, hump.guess).real > 0.0:
+                return True
+    return False
+
+
+@dataclass(frozen=True)
+class _Hump:
+    """The damping maximum of one branch between two samples of a sweep: its q, its
+    cubic Hermite value ``peak`` [1/s], |lambda| there (``size``) and the interpolated
+    root (``guess``)."""
+
+    q: float
+    peak: float
+    size: float
+    guess: complex
+
+
+def _humps(res: FlutterResult) -> list[_Hump]:
+    """Every damping maximum of a stable branch strictly between two samples of the sweep
+    of ``res`` (d Re/dq > 0 at the lower sample, < 0 at the upper, both stable), from its
+    exact derivatives; conjugate branches count once (Im >= 0)."""
+    sw, out = res.sweep, []
     for k in range(1, len(sw.q)):
         qa, qb = float(sw.q[k - 1]), float(sw.q[k])
         if qa == 0.0:
@@ -386,27 +410,51 @@ def near_miss_unstable(full: Aeroelastic, res: FlutterResult) -> bool:
         for b in np.flatnonzero(hump):
             h = qb - qa
             t, peak = hermite_maximum(la[b].real, lb[b].real, da[b] * h, db[b] * h)
-            if peak >= -NEAR_MISS * abs(la[b]):
-                guess = complex(la[b] + t * (lb[b] - la[b]))
-                if eigenvalue_near(full, qa + t * h, guess).real > 0.0:
-                    return True
-    return False
+            guess = complex(la[b] + t * (lb[b] - la[b]))
+            out.append(_Hump(qa + t * h, peak, abs(la[b]), guess))
+    return out
+
+
+#: Stable damping maxima of the first level's search below its onset that come within
+#: this fraction of |lambda| of zero are followed onto every continued level
+#: (``continued_onset``). Measured on 75 random OR1, AN1 and IS1 variants
+#: (docs/conventions.md), such a maximum moves by up to 0.085 |lambda| from one level to
+#: the next (AN1: -0.092 on the first level, -0.0067 on the second).
+HUMP_WATCH = 0.2
+
+#: Relative half-width in q of the bracket in which a followed maximum is sought on the
+#: next level (the rigid-pitch maximum of OR1 with the tailoring ply at 15 deg moves by
+#: 0.7 % from 5x6 to 6x8, then by 0.03 %).
+HUMP_SPAN = 0.03
 
 
 @dataclass(frozen=True)
 class Onset:
-    """A first onset of instability: its dynamic pressure q and its root lam [1/s]."""
+    """A first onset of instability, to continue onto other levels.
+
+    Attributes
+    ----------
+    q : float
+        Its dynamic pressure.
+    lam : complex
+        Its root [1/s].
+    humps : tuple of _Hump
+        The stable damping maxima below it that come near instability (HUMP_WATCH).
+    """
 
     q: float
     lam: complex
+    humps: tuple[_Hump, ...] = ()
 
 
 def first_onset(res: FlutterResult) -> Onset | None:
-    """The first onset of ``res`` at q > 0 (None without one, or from q = 0)."""
+    """The first onset of ``res`` at q > 0 with the damping maxima below it within
+    HUMP_WATCH of instability (``_humps``); None without one, or from q = 0."""
     if not _has_onset(res):
         return None
     onset = next(c for c in res.crossings if c.kind == "onset")
-    return Onset(onset.q, onset.lam)
+    near = (h for h in _humps(res) if h.q < onset.q and h.peak >= -HUMP_WATCH * h.size)
+    return Onset(onset.q, onset.lam, tuple(near))
 
 
 def continued_onset(model: StructuralModel, onset: Onset) -> Onset | None:
@@ -416,22 +464,40 @@ def continued_onset(model: StructuralModel, onset: Onset) -> Onset | None:
     The root nearest onset.lam at onset.q is followed in q until its damping changes
     sign (``_followed_crossing``, within TRUNCATION_FOLLOW): the same crossing on this
     level, refined to the q of ``refine_crossing``, at the cost of a few shifted
-    solves instead of a search from q = 0. It is not a search: it cannot see another,
-    lower onset of this level, so it serves the levels whose only use is the
-    level-to-level change of q (``mdo.refinement``), and the level reported is always
-    searched in full. None when the root does not cross within that range, crosses
-    towards stability, or a solve fails; AnalysisError when the mass matrix is not
-    positive definite (as in the full analysis, whose eigenproblems see it).
+    solves instead of a search from q = 0. It is not a search, so it cannot see another,
+    lower onset of this level by itself: the damping maxima of ``onset.humps``, where a
+    window of instability can open from one level to the next (OR1 with the tailoring
+    ply at 15 deg), are each sought again on this level (``_followed_hump``), and one
+    that is unstable here makes this None (the level is then searched). It serves the
+    levels whose only use is the level-to-level change of q (``mdo.refinement``); the
+    level reported is always searched in full. None also when the root does not cross
+    within that range, crosses towards stability, or a solve fails; AnalysisError when
+    the mass matrix is not positive definite (as in the full analysis, whose
+    eigenproblems see it).
     """
     full = aeroelastic(model, modes=None)
     check_definite_mass(full.M)
     try:
+        humps = [_followed_hump(full, h) for h in onset.humps]
+        if any(h is None for h in humps):
+            return None
         got = _followed_crossing(full, onset.q, onset.lam, _farthest_step(TRUNCATION_FOLLOW))
     except AnalysisError:
         return None
     if got is None or not got[2] or got[0] <= 0.0:
         return None
-    return Onset(got[0], got[1])
+    return Onset(got[0], got[1], tuple(h for h in humps if h is not None))
+
+
+def _followed_hump(full: Aeroelastic, hump: _Hump) -> _Hump | None:
+    """The damping maximum of the branch through ``hump`` on ``full``, within HUMP_SPAN of
+    its q (``flutter.hump_peak``); None when the branch is unstable there."""
+    qa, qb = hump.q * (1.0 - HUMP_SPAN), hump.q * (1.0 + HUMP_SPAN)
+    la, lb = eigenvalue_near(full, qa, hump.guess), eigenvalue_near(full, qb, hump.guess)
+    q, lam = hump_peak(full, qa, la, qb, lb)
+    if max(la.real, lb.real, lam.real) > 0.0:
+        return None
+    return _Hump(q, lam.real, abs(lam), lam)
 
 
 def _has_onset(res: FlutterResult) -> bool:

@@ -462,7 +462,7 @@ def hermite_maximum(ra: float, rb: float, da: float, db: float) -> tuple[float, 
     return float(t[j]), float(values[j])
 
 
-def _hump_peak(
+def hump_peak(
     ae: Aeroelastic, qa: float, la: complex, qb: float, lb: complex
 ) -> tuple[float, complex]:
     """Maximum of Re(lambda) of a branch inside [qa, qb] (bounded scalar search)."""
@@ -603,7 +603,7 @@ def _sign_segments(
     peak = hermite_maximum(ra, rb, da * (qb - qa), db * (qb - qa))[1]
     if peak <= HUMP_SEARCH * max(ra, rb):
         return []
-    qm, lm = _hump_peak(ae, qa, la, qb, lb)
+    qm, lm = hump_peak(ae, qa, la, qb, lb)
     return [(qa, la, qm, lm), (qm, lm, qb, lb)] if lm.real > floor else []
 
 
