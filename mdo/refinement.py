@@ -323,9 +323,8 @@ def refine(
         (or, for the neighbours of an explicit level, from that level) where it can be.
         An ``auto`` procedure then analyses the level it stops at in full; where that
         analysis does not give the continued quantities (another crossing, say), or
-        gives nothing to continue from (``seed`` None: e.g. a stable branch near
-        instability, where another level can have another first onset), every level is
-        analysed in full as without a continuation.
+        gives nothing to continue from (``seed`` None), every level is analysed in full
+        as without a continuation (each once: those analysed before are kept).
     """
 
     analysed: dict[str, _Run[R, S]] = {}  # the levels analysed in full, by label
