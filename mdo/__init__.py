@@ -18,8 +18,9 @@ Every result has ``to_dict()``, the record the command line writes as JSON.
 The package is layered; imports run one way, from the command line down to the
 physics::
 
-    cli -> api -> layup / studies.{sweeps, tradeoff, regression, fecheck} / plots
-        -> run -> optimization.{plies, allocation, optimize, convex, sensitivities, design}
+    cli -> api -> layup / studies.{sweeps, tradeoff, regression, fecheck}
+        -> run -> plots (on first use)
+        -> optimization.{plies, allocation, optimize, convex, sensitivities, design}
         -> aeroelastic.envelope -> problem, refinement -> aeroelastic.analysis
         -> aeroelastic.flutter -> aeroelastic.roots -> aeroelastic.quadratic
         -> structure.{modes, model} -> aeroelastic.aerodynamics

@@ -36,7 +36,6 @@ from mdo.optimization.optimize import (
     OptimizationSpec,
     optimize_converged,
 )
-from mdo.plots import plot_envelope, plot_flutter, plot_history, plot_thickness_maps
 from mdo.problem import DesignIn, Problem, ProblemError, load_problem
 from mdo.refinement import refined_flutter
 from mdo.structure.aircraft import lambda_a_per_q
@@ -406,6 +405,8 @@ def write_results(
 def _plot_results(job: Job, res: OptimizationResult, folder: Path) -> None:
     """The flutter plots of the start and the optimum (or the failed run's candidate), the
     thickness maps, the iteration history and the envelope into ``folder``."""
+    from mdo.plots import plot_envelope, plot_flutter, plot_history, plot_thickness_maps
+
     x_ref = job.model.evaluate()["x_ref"]
     name = job.model.aircraft.name
     plot_flutter(job.model, res.baseline, x_ref, folder / "baseline", f"{name} baseline")

@@ -174,6 +174,14 @@ def test_analysis_commands_load_no_optional_heavy_module(command: str) -> None:
     assert json.loads(done.stdout) == [0, []]
 
 
+def test_the_optimization_loads_matplotlib_only_to_plot() -> None:
+    """``mdo.run`` (``mdo run --no-plots``, ``mdo.run_optimization``) imports the plots on
+    first use: matplotlib alone is about 0.3 s of a process."""
+    probe = "import sys, mdo.run; print('matplotlib' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["False"]
+
+
 @pytest.mark.parametrize("command", ["run", "allocate", "tradeoff", "plies"])
 def test_a_file_without_a_design_section_is_one_line_naming_it(command, capsys, tmp_path) -> None:
     """Every command that optimizes or differentiates the design (the message named

@@ -23,11 +23,11 @@ altitude_max (``EVERYWHERE``; q_F at the airspeed of altitude_max).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.optimize
 
 from mdo.aeroelastic import atmosphere as atm
 from mdo.aeroelastic.aerodynamics import Flight
@@ -104,6 +104,14 @@ def flight(env: Envelope, mach: float, h: float, units: UnitSystem) -> Flight:
     )
 
 
+def _altitude_root(gap: Callable[[float], float], lo: float, hi: float) -> float:
+    """The altitude in [lo, hi] where ``gap`` changes sign, to ALTITUDE_TOL (Brent's method;
+    SciPy's optimizers are loaded on first need: a quarter of a second to import)."""
+    import scipy.optimize
+
+    return float(scipy.optimize.brentq(gap, lo, hi, xtol=ALTITUDE_TOL))
+
+
 def altitude_of_q(mach: float, q: float, lo: float, hi: float, units: UnitSystem) -> float | None:
     """Altitude h [m] in [lo, hi] where q_atm(M, h) = q; None when q is outside that band."""
 
@@ -112,7 +120,7 @@ def altitude_of_q(mach: float, q: float, lo: float, hi: float, units: UnitSystem
 
     if gap(lo) < 0.0 or gap(hi) > 0.0:
         return None
-    return float(scipy.optimize.brentq(gap, lo, hi, xtol=ALTITUDE_TOL))
+    return _altitude_root(gap, lo, hi)
 
 
 def constant_q_mach(q: float, altitudes: np.ndarray, units: UnitSystem) -> np.ndarray:
@@ -292,7 +300,7 @@ def matched_point(
     elif not (unstable_lo or unstable_hi):
         status, h = NO_FLUTTER, lo
     else:
-        status, h = MATCHED, float(scipy.optimize.brentq(gap, lo, hi, xtol=ALTITUDE_TOL))
+        status, h = MATCHED, _altitude_root(gap, lo, hi)
     res = flutter_at(h)
     limit = eas_limit(env, mach, units)
     v_f = eas(q_top if res.q_flutter is None else res.q_flutter, units)
