@@ -111,6 +111,10 @@ class Estimate:
         Why the estimate is above the tolerance although refining was the remedy: the
         level sequence ends there, or the next level failed ("" otherwise, and where
         the estimate is within the tolerance).
+    continued : tuple of str
+        The levels whose quantities were continued from a neighbouring level
+        (``Continuation``: the flutter onset followed onto them) instead of analysed in
+        full; the reported level never is.
     """
 
     error: np.ndarray
@@ -119,6 +123,7 @@ class Estimate:
     history: tuple[np.ndarray, ...]
     reported: str
     stopped: str = ""
+    continued: tuple[str, ...] = ()
 
     @property
     def worst(self) -> float:
@@ -152,6 +157,7 @@ class Estimate:
             "levels": list(self.levels),
             "history": [[json_number(v) for v in h] for h in self.history],
             "stopped": self.stopped,
+            "continued_levels": list(self.continued),
         }
 
 
@@ -378,6 +384,7 @@ def refine(
         tuple(history),
         runs[index].aircraft.ritz.label,
         stopped if float(np.max(err, initial=0.0)) > aircraft.ritz.tolerance else "",
+        tuple(r.aircraft.ritz.label for r in runs if r.result is None),
     )
     return Refined(runs[index].model, runs[index].result, est)
 

@@ -337,6 +337,8 @@ def test_continued_levels_give_the_q_of_their_own_search(name: str) -> None:
     for ac, continued in zip(levels, res.estimate.history, strict=True):
         searched = analyse_flutter(build_structural_model(ac, problem.flight)).q_flutter
         assert continued[0] == pytest.approx(searched, rel=1e-9)
+    # what the record says: every level but the first and the reported one continued
+    assert res.estimate.to_dict()["continued_levels"] == list(res.estimate.levels[1:-1])
 
 
 def _converging(model) -> np.ndarray:
