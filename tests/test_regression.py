@@ -10,7 +10,7 @@ import pytest
 from conftest import COARSE, PROBLEMS, ROOT
 from threadpoolctl import threadpool_limits
 
-from mdo import run as run_module
+from mdo import plots as plots_module
 from mdo.cli import EXIT_REGRESSION, main
 from mdo.optimization.optimize import optimize
 from mdo.run import prepare, write_results
@@ -122,7 +122,7 @@ def test_interrupted_write_keeps_the_previous_results(tmp_path, monkeypatch) -> 
     write_results(job, res, out, plots=False)
     assert (out / "tradeoff.csv").read_text() == "kept\n"
     before = json.loads((out / "summary.json").read_text())
-    monkeypatch.setattr(run_module, "plot_flutter", crash)
+    monkeypatch.setattr(plots_module, "plot_flutter", crash)  # run imports it when it plots
     with pytest.raises(KeyboardInterrupt):
         write_results(job, res, out)
     assert json.loads((out / "summary.json").read_text()) == before
