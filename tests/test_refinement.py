@@ -26,6 +26,7 @@ from mdo.problem import load_problem
 from mdo.refinement import (
     FLOOR,
     Continuation,
+    coarser,
     elastic_frequencies,
     error_bound,
     finer,
@@ -339,6 +340,20 @@ def test_continued_levels_give_the_q_of_their_own_search(name: str) -> None:
         assert continued[0] == pytest.approx(searched, rel=1e-9)
     # what the record says: every level but the first and the reported one continued
     assert res.estimate.to_dict()["continued_levels"] == list(res.estimate.levels[1:-1])
+
+
+def test_the_neighbours_of_an_explicit_level_are_continued_from_it() -> None:
+    """``terms = 63`` (7x9) is searched; the coarser and the finer level are continued
+    from its onset, and each q is that of its own search."""
+    problem = load_problem(PROBLEMS / "or1.toml", {"ritz.terms": 63})
+    res = refined_flutter(problem.aircraft, problem.flight)
+    est = res.estimate
+    assert len(est.levels) == 3 and est.reported == est.levels[1] == "tensor 7x9+edge"
+    assert est.continued == (est.levels[0], est.levels[2])
+    lower, upper = coarser(problem.aircraft), finer(problem.aircraft)
+    for ac, continued in zip((lower, upper), (est.history[0], est.history[2]), strict=True):
+        searched = analyse_flutter(build_structural_model(ac, problem.flight)).q_flutter
+        assert continued[0] == pytest.approx(searched, rel=1e-9)
 
 
 def _converging(model) -> np.ndarray:
