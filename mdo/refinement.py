@@ -41,6 +41,12 @@ computed. An explicit level is
 analysed as given, its estimate from the next coarser and finer levels.
 ``tests/test_refinement.py`` checks that the estimate bounds the true error
 against converged independent references.
+
+The flutter levels that only feed the estimate are not searched from q = 0
+(``refined_flutter``, a ``Continuation``): the first level's onset is continued onto
+them (``mdo.aeroelastic.analysis.continued_onset``), and the reported level is
+searched in full; where its search contradicts the continuation, every level is
+searched (docs/conventions.md).
 """
 
 from __future__ import annotations
