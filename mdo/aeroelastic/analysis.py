@@ -478,15 +478,18 @@ def continued_onset(model: StructuralModel, onset: Onset) -> Onset | None:
     full = aeroelastic(model, modes=None)
     check_definite_mass(full.M)
     try:
-        humps = [_followed_hump(full, h) for h in onset.humps]
-        if any(h is None for h in humps):
-            return None
+        humps = []
+        for hump in onset.humps:
+            followed = _followed_hump(full, hump)
+            if followed is None:
+                return None  # a window of instability below the onset on this level
+            humps.append(followed)
         got = _followed_crossing(full, onset.q, onset.lam, _farthest_step(TRUNCATION_FOLLOW))
     except AnalysisError:
         return None
     if got is None or not got[2] or got[0] <= 0.0:
         return None
-    return Onset(got[0], got[1], tuple(h for h in humps if h is not None))
+    return Onset(got[0], got[1], tuple(humps))
 
 
 def _followed_hump(full: Aeroelastic, hump: _Hump) -> _Hump | None:
