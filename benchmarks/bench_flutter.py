@@ -41,7 +41,7 @@ from mdo.aeroelastic.flutter import flutter_search, grid
 from mdo.problem import load_problem
 from mdo.refinement import finer, refined_flutter
 from mdo.structure.aircraft import lambda_a_per_q, omega_scale
-from mdo.structure.model import LAST_EVALUATION, build_structural_model
+from mdo.structure.model import build_structural_model
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ("an1", "or1")
@@ -64,13 +64,6 @@ def _median_ms(fn: Callable[[], Any], budget: float = 1.5, most: int = 15) -> fl
     return 1e3 * statistics.median(times)
 
 
-def cold(model: Any) -> Any:
-    """``model`` without its kept evaluation (``StructuralModel.evaluate``), so that a
-    repeated call is timed with its matrices."""
-    model.space.memo.pop(LAST_EVALUATION, None)
-    return model
-
-
 def _fe_q(name: str) -> float:
     return float(json.loads(FE_REFERENCES.read_text())["cases"][name]["first_instability"]["q"])
 
@@ -85,14 +78,14 @@ def measure(ac: Any, flight: Any, q_ref: float) -> dict[str, Any]:
     start = time.perf_counter()
     while len(mats_s) < 3 or (len(mats_s) < 15 and time.perf_counter() - start < 1.5):
         t0 = time.perf_counter()
-        ae = aeroelastic(cold(model))  # a fresh one each run: its state matrices are cached
+        ae = aeroelastic(model.cold())  # a fresh one each run: its state matrices are cached
         t1 = time.perf_counter()
         res = flutter_search(ae, q, scale, per_q)
         t2 = time.perf_counter()
         mats_s.append(t1 - t0)
         search_s.append(t2 - t1)
     mats, search = 1e3 * statistics.median(mats_s), 1e3 * statistics.median(search_s)
-    total = _median_ms(lambda: analyse_flutter(cold(model)))
+    total = _median_ms(lambda: analyse_flutter(model.cold()))
     q_full = analyse_flutter(model).q_flutter  # the unreduced model's: what is reported
     err = abs(q_full - q_ref) / q_ref if q_full is not None else float("inf")
     return {

@@ -31,7 +31,6 @@ import time
 import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 from bench_optimize import FIFTY_VARIABLES
 from threadpoolctl import threadpool_limits
@@ -40,7 +39,6 @@ from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.optimization.optimize import damping_spec
 from mdo.optimization.sensitivities import DesignDamping
 from mdo.run import prepare
-from mdo.structure.model import LAST_EVALUATION
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,13 +51,6 @@ CASES = (
     ("50", "or1_tailoring.toml", FIFTY_VARIABLES),
     ("198", "or1_tailoring_large.toml", {}),
 )
-
-
-def cold(model: Any) -> Any:
-    """``model`` without its kept evaluation (``StructuralModel.evaluate``), so that a
-    repeated analysis is timed with its matrices."""
-    model.space.memo.pop(LAST_EVALUATION, None)
-    return model
 
 
 def best_time(f: Callable[[], object]) -> float:
@@ -105,7 +96,7 @@ def measure(name: str, overrides: dict) -> dict[str, float | int | str]:
     return {
         "variables": space.size,
         "level": model.aircraft.ritz.label,
-        "flutter": best_time(lambda: analyse_flutter(cold(model), space.p(x))),
+        "flutter": best_time(lambda: analyse_flutter(model.cold(), space.p(x))),
         "values": best_time(lambda: adjoint.values(next(points), beta, False)),
         "adjoint": best_time(lambda: adjoint.values(next(points), beta, True)),
         "after_values": min(after_values() for _ in range(REPEAT)),

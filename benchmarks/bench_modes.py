@@ -40,7 +40,7 @@ from threadpoolctl import threadpool_limits
 
 from mdo.problem import load_problem
 from mdo.refinement import elastic_frequencies, finer, refined_modes
-from mdo.structure.model import LAST_EVALUATION, build_structural_model
+from mdo.structure.model import build_structural_model
 from mdo.structure.modes import free_vibration, generalized_eigh
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,13 +65,6 @@ def _median_ms(fn: Callable[[], Any], budget: float = 1.0, most: int = 50) -> fl
     return 1e3 * statistics.median(times)
 
 
-def cold(model: Any) -> Any:
-    """``model`` without its kept evaluation (``StructuralModel.evaluate``), so that a
-    repeated call is timed with its matrices."""
-    model.space.memo.pop(LAST_EVALUATION, None)
-    return model
-
-
 def _fe_frequencies(name: str) -> np.ndarray:
     cases = json.loads(FE_REFERENCES.read_text())["cases"]
     return np.asarray(cases[name]["frequencies_hz"][:FREQUENCY_COUNT])
@@ -81,10 +74,10 @@ def measure(ac: Any, fe: np.ndarray) -> dict[str, Any]:
     """Build, matrices, eigen-solution and ``free_vibration`` times [ms] of one level."""
     build = _median_ms(lambda: build_structural_model(ac), budget=0.5, most=10)
     model = build_structural_model(ac)
-    mats = _median_ms(lambda: cold(model).evaluate())
+    mats = _median_ms(lambda: model.cold().evaluate())
     out = model.evaluate()
     eigen = _median_ms(lambda: generalized_eigh(out["Kc"], out["M"]))
-    modes = _median_ms(lambda: free_vibration(cold(model)))
+    modes = _median_ms(lambda: free_vibration(model.cold()))
     f = elastic_frequencies(free_vibration(model), FREQUENCY_COUNT)
     err = float(np.max(np.abs(f - fe[: len(f)]) / fe[: len(f)]))
     return {

@@ -348,12 +348,8 @@ def run_mdo(path: Path, index: int) -> Result:
     """mdo's frequencies and first instability at level ``index``, timed from the build."""
     from mdo.aeroelastic.analysis import analyse_flutter
     from mdo.structure import levels
-    from mdo.structure.model import LAST_EVALUATION, build_structural_model
+    from mdo.structure.model import build_structural_model
     from mdo.structure.modes import AnalysisError, free_vibration
-
-    def cold(model: Any) -> Any:  # timed with its matrices (``StructuralModel.evaluate``)
-        model.space.memo.pop(LAST_EVALUATION, None)
-        return model
 
     problem = mdo_problem(path)
     ac = problem.aircraft
@@ -363,8 +359,8 @@ def run_mdo(path: Path, index: int) -> Result:
     nan = np.full(FREQUENCY_COUNT, np.nan)
     try:
         model, build = _timed(lambda: build_structural_model(ac, problem.flight))
-        modes, t_modes = _timed(lambda: free_vibration(cold(model)))
-        flutter, t_flutter = _timed(lambda: analyse_flutter(cold(model)))
+        modes, t_modes = _timed(lambda: free_vibration(model.cold()))
+        flutter, t_flutter = _timed(lambda: analyse_flutter(model.cold()))
     except AnalysisError as exc:
         return Result(label, nan, None, f"failed: {exc}", None, None, math.nan)
     return Result(

@@ -240,7 +240,7 @@ def test_roots_take_keeps_vectors_with_their_roots(an1_model) -> None:
 
 
 def test_the_kept_evaluation_is_the_evaluation_of_its_design_and_flight() -> None:
-    from mdo.structure.model import LAST_EVALUATION, build_structural_model
+    from mdo.structure.model import build_structural_model
 
     problem = load_problem(PROBLEMS / "or1.toml", {"ritz.terms": 20})
     model = build_structural_model(problem.aircraft, problem.flight)
@@ -255,6 +255,5 @@ def test_the_kept_evaluation_is_the_evaluation_of_its_design_and_flight() -> Non
     faster = dataclasses.replace(problem.flight, mach=2 * problem.flight.mach)
     at_mach = dataclasses.replace(model, flight=faster).evaluate(p)
     assert not np.array_equal(at_mach["KA"], other["KA"])
-    model.space.memo.pop(LAST_EVALUATION)
-    for key, value in model.evaluate().items():  # afresh: the same numbers
+    for key, value in model.cold().evaluate().items():  # afresh: the same numbers
         assert np.array_equal(value, first[key])

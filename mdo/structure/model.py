@@ -337,6 +337,13 @@ class StructuralModel:
         self.space.memo[LAST_EVALUATION] = (key, values)
         return dict(values)
 
+    def cold(self) -> StructuralModel:
+        """This model with its kept evaluation dropped, so that the next ``evaluate``
+        computes the matrices (what a benchmark that repeats an analysis times); returns
+        the model itself."""
+        self.space.memo.pop(LAST_EVALUATION, None)
+        return self
+
 
 #: Key of ``StructuralModel.evaluate``'s last evaluation in the trial space's memo.
 LAST_EVALUATION = "last evaluation"
