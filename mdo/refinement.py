@@ -65,6 +65,7 @@ from mdo.structure import levels
 from mdo.structure.aircraft import Aircraft, RitzOptions
 from mdo.structure.model import StructuralModel, build_structural_model
 from mdo.structure.modes import AnalysisError, Modes, free_vibration
+from mdo.structure.planform import Planform
 
 if TYPE_CHECKING:  # the flutter search (and SciPy's optimizers) load only for flutter
     from mdo.aeroelastic.flutter import FlutterResult
@@ -115,8 +116,9 @@ class Estimate:
         The level whose values are reported.
     stopped : str
         Why the estimate is above the tolerance although refining was the remedy: the
-        level sequence ends there, or the next level failed ("" otherwise, and where
-        the estimate is within the tolerance).
+        level sequence ends there, the next level failed, or an explicit level is off
+        the nested sequence ("" otherwise, and where the estimate is within the
+        tolerance).
     continued : tuple of str
         The levels whose quantities were continued from a neighbouring level
         (``Continuation``: the flutter onset followed onto them) instead of analysed in
@@ -381,6 +383,8 @@ def refine(
                 runs.append(run(upper, level.state))
             except AnalysisError as exc:  # e.g. qcf conditioning: estimate from below
                 stopped = f"the next level, {upper.ritz.label}, failed ({exc})"
+        if levels.index_of(aircraft.planform, aircraft.ritz) is None:  # no neighbours
+            stopped = _off_sequence(aircraft.ritz, aircraft.planform)
     history = _aligned([r.values for r in runs])
     err = error_bound(history, _sizes(runs), index)
     est = Estimate(
@@ -393,6 +397,16 @@ def refine(
         tuple(r.aircraft.ritz.label for r in runs if r.result is None),
     )
     return Refined(runs[index].model, runs[index].result, est)
+
+
+def _off_sequence(ritz: RitzOptions, planform: Planform) -> str:
+    """Why an explicit level off its basis's nested sequence has no error estimate."""
+    n = ", ".join(str(k) for k in levels.sizes(planform, ritz.basis))
+    return (
+        f"{ritz.label} is not a level of the nested sequence of basis '{ritz.basis}'"
+        f" ({n} w functions), so no neighbouring level gives an estimate: use one of those"
+        " or terms = 'auto'"
+    )
 
 
 def _auto_levels(

@@ -284,6 +284,17 @@ def test_explicit_level_is_estimated_from_its_neighbours() -> None:
     assert np.all(np.abs(f / f_fine - 1.0) <= est.error + fine.estimate.error)
 
 
+def test_an_explicit_level_off_the_sequence_says_why_it_has_no_estimate() -> None:
+    """legendre n = 28 lies between the levels 26 and 34: no neighbour, an unknown
+    estimate, and the warning names the levels to use instead (it said to raise terms)."""
+    problem = load_problem(PROBLEMS / "or1.toml", {"ritz.basis": "legendre", "ritz.terms": 28})
+    res = refined_modes(problem.aircraft)
+    assert res.estimate.levels == ("legendre n=28",) and math.isinf(res.estimate.worst)
+    msg = res.estimate.warning("frequencies")
+    assert "legendre n=28 is not a level of the nested sequence" in msg
+    assert "20, 26, 34, 44" in msg and msg.endswith("terms = 'auto'")
+
+
 def test_auto_stops_at_the_tolerance() -> None:
     """A looser tolerance stops at a coarser level; every estimate is within its tolerance."""
     out = {}

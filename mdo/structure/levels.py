@@ -170,6 +170,11 @@ def index_for_terms(planform: Planform, basis: str, terms: int) -> int:
     return count(basis) - 1
 
 
+def sizes(planform: Planform, basis: str) -> list[int]:
+    """Numbers of w functions of the levels of ``basis``, coarse to fine."""
+    return [_size(planform, basis, i) for i in range(count(basis))]
+
+
 def _size(planform: Planform, basis: str, index: int) -> int:
     """Number of w functions of level ``index``."""
     if basis == "tensor":
