@@ -21,9 +21,9 @@ import time
 from random_designs import ROOT, variant
 from threadpoolctl import threadpool_limits
 
-from mdo.aeroelastic.analysis import analyse_flutter, continued_onset, first_onset
+from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.problem import ProblemError, load_problem
-from mdo.refinement import Continuation, flutter_q, refine
+from mdo.refinement import flutter_q, onset_continuation, refine
 from mdo.structure.modes import AnalysisError
 
 WINGS = ("or1", "an1", "is1")
@@ -41,11 +41,10 @@ def compare(wing: str, overrides: dict[str, float]) -> str | None:
         searches.append(model.aircraft.ritz.terms)
         return analyse_flutter(model)
 
-    onset_q = Continuation(first_onset, continued_onset, lambda onset: [onset.q])
     ac, flight = problem.aircraft, problem.flight
     try:
         t0 = time.perf_counter()
-        cont = refine(ac, flight, analyse, flutter_q, onset_q)
+        cont = refine(ac, flight, analyse, flutter_q, onset_continuation())
         t1 = time.perf_counter()
         full = refine(ac, flight, analyse_flutter, flutter_q)
         t2 = time.perf_counter()

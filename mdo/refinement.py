@@ -68,6 +68,7 @@ from mdo.structure.modes import AnalysisError, Modes, free_vibration
 from mdo.structure.planform import Planform
 
 if TYPE_CHECKING:  # the flutter search (and SciPy's optimizers) load only for flutter
+    from mdo.aeroelastic.analysis import Onset
     from mdo.aeroelastic.flutter import FlutterResult
 
 #: Lowest fitted convergence exponent a (in the number of w functions).
@@ -474,7 +475,16 @@ def refined_flutter(
     aircraft: Aircraft, flight: Flight, q_max: float | None = None
 ) -> Refined[FlutterResult]:
     """Flutter search with the error of the flutter (or divergence) q estimated."""
-    from mdo.aeroelastic.analysis import analyse_flutter, continued_onset, first_onset
+    from mdo.aeroelastic.analysis import analyse_flutter
 
-    onset_q = Continuation(first_onset, continued_onset, lambda onset: np.array([onset.q]))
-    return refine(aircraft, flight, lambda m: analyse_flutter(m, q_max=q_max), flutter_q, onset_q)
+    return refine(
+        aircraft, flight, lambda m: analyse_flutter(m, q_max=q_max), flutter_q, onset_continuation()
+    )
+
+
+def onset_continuation() -> Continuation[FlutterResult, Onset]:
+    """The ``Continuation`` of ``refined_flutter``: a level's first onset (``first_onset``)
+    followed onto another level (``continued_onset``), its quantity [q_flutter]."""
+    from mdo.aeroelastic.analysis import continued_onset, first_onset
+
+    return Continuation(first_onset, continued_onset, lambda onset: np.array([onset.q]))

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS, ROOT
 
-from mdo.aeroelastic.analysis import analyse_flutter, continued_onset, first_onset
+from mdo.aeroelastic.analysis import analyse_flutter, first_onset
 from mdo.problem import load_problem
 from mdo.refinement import (
     FLOOR,
@@ -31,6 +31,7 @@ from mdo.refinement import (
     error_bound,
     finer,
     flutter_q,
+    onset_continuation,
     refine,
     refined_flutter,
     refined_modes,
@@ -441,8 +442,7 @@ def test_a_window_that_opens_on_a_continued_level_is_searched(angle: float, wind
         searches.append(model.aircraft.ritz.terms)
         return analyse_flutter(model)
 
-    cont = Continuation(first_onset, continued_onset, lambda onset: np.array([onset.q]))
-    res = refine(problem.aircraft, problem.flight, analyse, flutter_q, cont)
+    res = refine(problem.aircraft, problem.flight, analyse, flutter_q, onset_continuation())
     terms = [ac.ritz.terms for ac in _levels_of(problem.aircraft, res.estimate.levels)]
     assert searches == ([terms[0], terms[3], terms[-1]] if window else [terms[0], terms[-1]])
     assert (res.result.mechanism == "body-freedom") == window

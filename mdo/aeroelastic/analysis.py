@@ -138,7 +138,7 @@ def truncation_confirmed(full: Aeroelastic, res: FlutterResult) -> bool:
     A, _ = full.state_matrix(q_lo)
     check_state(A, q_lo)
     if q is not None:
-        onset = next(c for c in res.crossings if c.kind == "onset")
+        onset = _onset_crossing(res)
         if not eigenvalue_near(full, q * (1.0 + TRUNCATION_RTOL), onset.lam).real > 0.0:
             return False
         bound = ROUNDOFF * np.linalg.norm(full.balanced(q_lo)[2], 1)
@@ -222,7 +222,7 @@ def onset_on_full(full: Aeroelastic, res: FlutterResult) -> FlutterResult | None
     q_r = res.q_flutter
     if q_r is None or q_r <= 0.0:
         return None
-    onset = next(c for c in res.crossings if c.kind == "onset")
+    onset = _onset_crossing(res)
     got = _followed_crossing(full, q_r, onset.lam, _farthest_step(TRUNCATION_FOLLOW))
     if got is None:
         return None
@@ -452,7 +452,7 @@ def first_onset(res: FlutterResult) -> Onset | None:
     HUMP_WATCH of instability (``_humps``); None without one, or from q = 0."""
     if not _has_onset(res):
         return None
-    onset = next(c for c in res.crossings if c.kind == "onset")
+    onset = _onset_crossing(res)
     near = (h for h in _humps(res) if h.q < onset.q and h.peak >= -HUMP_WATCH * h.size)
     return Onset(onset.q, onset.lam, tuple(near))
 
@@ -501,6 +501,11 @@ def _followed_hump(full: Aeroelastic, hump: _Hump) -> _Hump | None:
     if max(la.real, lb.real, lam.real) > 0.0:
         return None
     return _Hump(q, lam.real, abs(lam), lam)
+
+
+def _onset_crossing(res: FlutterResult) -> Crossing:
+    """The first onset crossing of ``res`` (which has one: q_flutter is not None)."""
+    return next(c for c in res.crossings if c.kind == "onset")
 
 
 def _has_onset(res: FlutterResult) -> bool:

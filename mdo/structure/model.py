@@ -319,16 +319,16 @@ class StructuralModel:
 
         The last evaluation is kept (in the trial space's memo, by the aircraft, the flight
         condition and p): analyses of one design that each start from the matrices (the
-        auto procedure's continued level and its full search, the modes beside the
-        flutter of ``mdo flutter``) evaluate them once. The arrays are read-only, so that
-        no caller can change what the next one gets.
+        auto procedure's continued level and its full search, the damping values and
+        their Jacobian at one point of an optimization, the plots after an analysis)
+        evaluate them once. The arrays are read-only, so that no caller can change what
+        the next one gets.
         """
         p = self.p0 if p is None else np.asarray(p, dtype=float).ravel()
         key = (self.aircraft, self.flight, p.tobytes())
         last = self.space.memo.get(LAST_EVALUATION)
-        if last is not None and last[0][0] is key[0] and last[0][1] is key[1]:
-            if last[0][2] == key[2]:
-                return dict(last[1])
+        if last is not None and _same_key(last[0], key):
+            return dict(last[1])
         out = self._matrices(p)
         values = {
             k: _read_only(np.asarray(out[k], dtype=float)) if k in MATRICES else float(out[k])
@@ -347,6 +347,12 @@ class StructuralModel:
 
 #: Key of ``StructuralModel.evaluate``'s last evaluation in the trial space's memo.
 LAST_EVALUATION = "last evaluation"
+
+
+def _same_key(a: tuple, b: tuple) -> bool:
+    """The same aircraft and flight objects (identity: a replaced one is another model)
+    and the same parameter bytes."""
+    return a[0] is b[0] and a[1] is b[1] and a[2] == b[2]
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
