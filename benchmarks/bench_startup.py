@@ -5,6 +5,11 @@ Prints the median wall time of
 * ``python -c pass`` (the interpreter alone),
 * the imports no analysis can do without (NumPy, SciPy's linear algebra, CasADi,
   pydantic): the floor a command cannot go below,
+* NumPy alone, and NumPy with the submodules that importing ``scipy.linalg`` loads
+  through SciPy's vendored array_api_compat (it clones the ``numpy`` namespace, and
+  ``from numpy import *`` imports every lazily loaded submodule of ``numpy.__all__``:
+  f2py, testing, random, ma, ...): the share of the floor that no import order in mdo
+  can avoid,
 * ``import mdo.cli``,
 * ``mdo modes FILE --json --no-plots`` and ``mdo flutter FILE --json --no-plots``
   on OR1 as whole processes, and the analysis alone in one process,
@@ -26,6 +31,12 @@ ROOT = Path(__file__).resolve().parents[1]
 PROBLEM = ROOT / "problems" / "or1.toml"
 TARGET_S = 0.4
 FLOOR = "import numpy, scipy.linalg, casadi, pydantic"
+#: Prints the NumPy submodules that ``import scipy.linalg`` loads beyond ``import numpy``.
+SCIPY_LOADS = (
+    "import sys, numpy; b = set(sys.modules); import scipy.linalg;"
+    " print(' '.join(sorted(m for m in set(sys.modules) - b"
+    " if m.startswith('numpy.') and m.count('.') == 1)))"
+)
 ANALYSIS = (
     "import time, contextlib, io; import mdo.cli as c; t = time.perf_counter();"
     " f = io.StringIO();"
@@ -63,9 +74,19 @@ def main() -> None:
     """Print the table."""
     repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 7
     py = sys.executable
+    loaded = subprocess.run(
+        [py, "-c", SCIPY_LOADS], check=True, capture_output=True, text=True, cwd=ROOT
+    ).stdout.split()
+    with_loaded = "import numpy, " + ", ".join(loaded)
     rows = [
         ("python -c pass", _median_s([py, "-c", "pass"], repeats), None),
         (f"python -c '{FLOOR}'", _median_s([py, "-c", FLOOR], repeats), None),
+        ("python -c 'import numpy'", _median_s([py, "-c", "import numpy"], repeats), None),
+        (
+            f"  + the {len(loaded)} numpy submodules scipy.linalg loads",
+            _median_s([py, "-c", with_loaded], repeats),
+            None,
+        ),
         ("import mdo.cli", _median_s([py, "-c", "import mdo.cli"], repeats), None),
     ]
     for command in ("modes", "flutter"):
@@ -79,6 +100,7 @@ def main() -> None:
             )
         )
     print(f"median of {repeats} runs; target: a modes/flutter command <= {TARGET_S:g} s")
+    print(f"numpy submodules loaded by import scipy.linalg: {' '.join(loaded)}")
     print(f"{'process':<52} {'time [s]':>9}  target")
     for name, t, judged in rows:
         mark = ("met" if t <= TARGET_S else "MISSED") if judged else ""
