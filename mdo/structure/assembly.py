@@ -11,6 +11,7 @@ columns), so one code path serves numbers and the symbolic graph.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -293,6 +294,55 @@ def _plan_block(
     return _Block(rows, cols, dims, integrals, eta_first, runs, first, second)
 
 
+def _feed(
+    first: Terms,
+    second: Terms,
+    mirrored: bool,
+    number: Callable[[Term], int],
+    pair_index: dict[tuple[int, int], int],
+    points: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The integrals one constitutive pair of ``stiffness_plan`` feeds, and their factors.
+
+    The ordered pairs of terms are (ta, tb), ta of ``first`` (outer) and tb of
+    ``second``, then, for two different strains (``mirrored``), the same pairs as
+    (tb, ta). ``number`` numbers the terms in the order these pairs meet them and
+    ``pair_index`` the integrals (i, j), i <= j, in the order they first appear; a
+    pair with i > j is skipped, its mirror (j, i) carrying the same coefficient. Each
+    pair adds ta.factor tb.factor (half of it when i = j) to its integral, in the
+    order of the pairs. Returns the integrals, ascending, and their summed factors,
+    (len, points).
+    """
+    if not first or not second:
+        return np.zeros(0, dtype=int), np.zeros((0, points))
+    ia = np.empty(len(first), dtype=int)
+    ia[0] = number(first[0])
+    ib = np.array([number(t) for t in second], dtype=int)
+    ia[1:] = [number(t) for t in first[1:]]
+    x = np.repeat(np.arange(ia.size), ib.size)  # the pairs' positions in first, second
+    y = np.tile(np.arange(ib.size), ia.size)
+    i, j = ia[x], ib[y]
+    if mirrored:  # (tb, ta): the same product (multiplication commutes exactly)
+        x, y, i, j = (np.concatenate(v) for v in ((x, x), (y, y), (i, j), (j, i)))
+    kept = i <= j
+    x, y, i, j = x[kept], y[kept], i[kept], j[kept]
+    pairs = zip(i.tolist(), j.tolist(), strict=True)
+    k = np.array([pair_index.setdefault(ij, len(pair_index)) for ij in pairs], dtype=int)
+    order = np.argsort(k, kind="stable")  # each integral's pairs together, in pair order
+    k, x, y, half = k[order], x[order], y[order], (i == j)[order]
+    fa = np.array([np.broadcast_to(t.factor, (points,)) for t in first], dtype=float)
+    fb = np.array([np.broadcast_to(t.factor, (points,)) for t in second], dtype=float)
+    f = fa[x] * fb[y]
+    f[half] *= 0.5
+    starts = np.flatnonzero(np.concatenate([[True], k[1:] != k[:-1]]))
+    count = np.diff(np.append(starts, k.size))
+    summed = f[starts]
+    for r in range(1, int(count.max())):  # added one pair at a time, as they come
+        more = count > r
+        summed[more] += f[starts[more] + r]
+    return k[starts], summed
+
+
 def stiffness_plan(space: TrialSpace, shape: tuple[int, int]) -> StiffnessPlan:
     """The ``StiffnessPlan`` of a ``factored`` space on a tensor rule of ``shape``
     (memoised on the space)."""
@@ -312,22 +362,10 @@ def stiffness_plan(space: TrialSpace, shape: tuple[int, int]) -> StiffnessPlan:
             terms.append(t)
         return index[t.key]
 
-    feeds = []
-    points = space.points
-    for a, b, _, _ in PAIRS:
-        acc: dict[int, np.ndarray] = {}
-        ordered = [(ta, tb) for ta in space.strain_terms[a] for tb in space.strain_terms[b]]
-        if a != b:
-            ordered += [(tb, ta) for ta, tb in ordered]
-        for ta, tb in ordered:
-            i, j = number(ta), number(tb)
-            if i > j:
-                continue  # the mirrored ordered pair (j, i) carries the same coefficient
-            k = pair_index.setdefault((i, j), len(pair_index))
-            f = np.broadcast_to(ta.factor * tb.factor * (0.5 if i == j else 1.0), (points,))
-            acc[k] = acc[k] + f if k in acc else np.array(f, dtype=float)
-        rows = np.array(sorted(acc), dtype=int)
-        feeds.append((rows, np.array([acc[k] for k in rows]).reshape(len(rows), points)))
+    strains, points = space.strain_terms, space.points
+    feeds = tuple(
+        _feed(strains[a], strains[b], a != b, number, pair_index, points) for a, b, _, _ in PAIRS
+    )
     grouped: dict[tuple[int, int], list[tuple[int, Product, Product]]] = {}
     for (i, j), k in pair_index.items():
         ta, tb = terms[i], terms[j]
@@ -346,7 +384,7 @@ def stiffness_plan(space: TrialSpace, shape: tuple[int, int]) -> StiffnessPlan:
         )
         for (start_a, start_b), items in grouped.items()
     )
-    plan = StiffnessPlan(tuple(feeds), blocks, len(pair_index), shape, space.size)
+    plan = StiffnessPlan(feeds, blocks, len(pair_index), shape, space.size)
     space.memo[memo_key] = plan
     return plan
 
