@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -166,9 +168,84 @@ def test_multistart_reaches_the_same_optimum(job, solved) -> None:
         x *= (job.spec.weight_budget - fixed) / (w @ (space.P @ x))
         res = optimize(model, space, job.spec, x_start=x)
         assert res.status == "converged", res.reason
-        # measured: all five within 2.9e-12 of the nominal start's optimum (a vertex:
-        # 15 bounds and the budget active); 1e-8 leaves room for another machine's BLAS
+        # measured: all five within 2.9e-12 of the nominal start's optimum (14 bounds,
+        # the budget and a damping constraint active); 1e-8 leaves room for another BLAS
         assert res.beta == pytest.approx(solved.beta, rel=1e-8)
+
+
+def _at_bounds(x: np.ndarray, space) -> tuple[np.ndarray, np.ndarray]:
+    """(at the lower bound, at the upper bound) masks of x."""
+    room = 1e-6 * (space.upper - space.lower)
+    return x <= space.lower + room, x >= space.upper - room
+
+
+def _full_search(job) -> tuple[np.ndarray, Callable[[np.ndarray], float]]:
+    """(c, q): the laminate weight c . x of a design and its flutter q by a full search
+    (``analyse_flutter``) at a design that must be within the bounds."""
+    space, model = job.space, job.model
+
+    def q(x: np.ndarray) -> float:
+        assert np.all(x >= space.lower - 1e-12) and np.all(x <= space.upper + 1e-12)
+        return analyse_flutter(model, space.p(x)).q_flutter
+
+    return space.P.T @ laminate_weight_vector(model, model.aircraft.units.g), q
+
+
+def _weight_neutral_moves(
+    x: np.ndarray, space, c: np.ndarray, step: float
+) -> tuple[list[tuple[str, np.ndarray]], list[tuple[str, np.ndarray]]]:
+    """Moves of x that keep the laminate weight c . x and the bounds: (between free
+    variables, both signs; each variable at a bound into the interior, against the
+    first free variable).
+
+    The variable moved first changes by ``step``, the free one by what keeps the weight.
+    """
+    low, up = _at_bounds(x, space)
+    free = np.flatnonzero(~low & ~up)
+    between, off_bound = [], []
+    for a in free:
+        for b in free[free > a]:
+            for sign in (1.0, -1.0):
+                d = np.zeros_like(x)
+                d[a], d[b] = sign * step, -sign * step * c[a] / c[b]
+                between.append((f"{space.names[a]} {sign:+g} vs {space.names[b]}", d))
+    f = free[0]
+    for i in np.flatnonzero(low | up):
+        sign = 1.0 if low[i] else -1.0
+        d = np.zeros_like(x)
+        d[i], d[f] = sign * step, -sign * step * c[i] / c[f]
+        off_bound.append((f"{space.names[i]} off its bound", d))
+    return between, off_bound
+
+
+def test_no_move_that_keeps_the_weight_raises_the_flutter_q_of_a_full_search(job, solved) -> None:
+    """The optimum checked without the optimizer: the flutter q of a full search
+    (``analyse_flutter``, not the NLP's damping constraints or their gradients) at moves
+    of 0.002 in that keep the weight and the bounds. Every move lowers it; between the
+    two free variables both signs lower it alike (the optimum is stationary there, the
+    change is second order); adding weight raises it (the budget binds). From the start
+    design, moving material from the tip trailing edge to the root leading edge raises it
+    (the check can fail)."""
+    space = job.space
+    c, q = _full_search(job)
+    x = solved.x
+    q_star = q(x)
+    assert q_star == pytest.approx(solved.optimum.q_flutter, rel=1e-12)
+    between, off_bound = _weight_neutral_moves(x, space, c, 0.002)
+    assert (len(between), len(off_bound)) == (2, 14)  # 2 free variables, 14 at bounds
+    changes = {label: q(x + d) / q_star - 1.0 for label, d in between + off_bound}
+    # measured: -2.9e-6 between the free variables, -1.3e-4 ... -1.5e-3 off a bound
+    assert all(change < -1e-7 for change in changes.values()), changes
+    plus, minus = (changes[label] for label, _ in between)
+    assert abs(plus - minus) <= 0.05 * abs(plus + minus)  # measured: 0.002
+    for label, d in between:
+        heavier = x + np.where(d > 0, d, 0.0)  # only the increase: more weight
+        assert q(heavier) > q_star, label
+    # from the start: material from the tip trailing edge to the root leading edge
+    tip_te, root_le = space.names.index("layer5.t[3,3]"), space.names.index("layer5.t[0,0]")
+    d = np.zeros(space.size)
+    d[root_le], d[tip_te] = 0.002, -0.002 * c[root_le] / c[tip_te]
+    assert q(space.x0 + d) > q(space.x0) * (1 + 1e-4)
 
 
 def test_failed_optimization_is_reported_as_failed(job) -> None:
@@ -189,13 +266,40 @@ def test_design_inputs_are_validated(tmp_path) -> None:
         prepare(bad)
 
 
-def test_min_weight_meets_the_required_flutter_q_with_less_weight() -> None:
+@pytest.fixture(scope="module")
+def min_weight():
     job = prepare(PROBLEMS / "or1_min_weight.toml", COARSE)
-    res = optimize(job.model, job.space, job.spec)
+    return job, optimize(job.model, job.space, job.spec)
+
+
+def test_min_weight_meets_the_required_flutter_q_with_less_weight(min_weight) -> None:
+    job, res = min_weight
     assert res.status == "converged", res.reason
     assert res.optimum.q_flutter >= job.spec.q_required * (1 - 1e-4)
     assert res.optimum.q_flutter == pytest.approx(job.spec.q_required, rel=1e-4)
     assert res.weight < res.weight0
+
+
+def test_no_lighter_move_keeps_the_required_flutter_q(min_weight) -> None:
+    """The minimum-weight optimum checked with full flutter searches alone, as the
+    maximum-flutter one: one variable is free and 15 at a bound, and every move of 0.002 in
+    off a bound that keeps the weight, and taking material off the free variable, puts
+    the flutter q below the requirement (so no nearby design of the same or less weight
+    meets it), while adding material to the free variable meets it."""
+    job, res = min_weight
+    space = job.space
+    c, q = _full_search(job)
+    between, off_bound = _weight_neutral_moves(res.x, space, c, 0.002)
+    assert (len(between), len(off_bound)) == (0, 15)
+    low, up = _at_bounds(res.x, space)
+    (free,) = np.flatnonzero(~low & ~up)
+    lighter = np.zeros(space.size)
+    lighter[free] = -0.002
+    required = job.spec.q_required
+    # measured: 2.9e-5 ... 1.7e-3 below off a bound
+    for label, d in [*off_bound, ("lighter", lighter)]:
+        assert q(res.x + d) < required * (1 - 1e-5), label
+    assert q(res.x - lighter) > required * (1 + 1e-5)  # and more material meets it
 
 
 def test_frequency_jacobian_matches_central_differences() -> None:
