@@ -225,8 +225,13 @@ def test_no_move_that_keeps_the_weight_raises_the_flutter_q_of_a_full_search(job
     two free variables both signs lower it alike (the optimum is stationary there, the
     change is second order); adding weight raises it (the budget binds). From the start
     design, moving material from the tip trailing edge to the root leading edge raises it
-    (the check can fail)."""
+    (the check can fail).
+
+    The premise: the only active damping constraint is the onset's (s = 1). Where the
+    margin curve binds at lower q too (or1_tailoring_large at s = 0.3 and 0.7), a move
+    may raise the flutter q while it breaks that margin, which this check cannot see."""
     space = job.space
+    assert [a for a in solved.active if a.startswith("damping")] == ["damping[s=1, root 1]"]
     c, q = _full_search(job)
     x = solved.x
     q_star = q(x)
@@ -285,9 +290,11 @@ def test_no_lighter_move_keeps_the_required_flutter_q(min_weight) -> None:
     maximum-flutter one: one variable is free and 15 at a bound, and every move of 0.002 in
     off a bound that keeps the weight, and taking material off the free variable, puts
     the flutter q below the requirement (so no nearby design of the same or less weight
-    meets it), while adding material to the free variable meets it."""
+    meets it), while adding material to the free variable meets it. The premise is the
+    same: only the onset's damping constraint is active."""
     job, res = min_weight
     space = job.space
+    assert [a for a in res.active if a.startswith("damping")] == ["damping[s=1, root 1]"]
     c, q = _full_search(job)
     between, off_bound = _weight_neutral_moves(res.x, space, c, 0.002)
     assert (len(between), len(off_bound)) == (0, 15)
