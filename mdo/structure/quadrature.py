@@ -7,6 +7,7 @@ W_g = w_g * s * c(y_g), w_g the tensor Gauss weights on [0, 1]^2.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -43,10 +44,15 @@ class Quadrature:
         return len(self.weight)
 
 
+@cache
 def gauss_unit(order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Legendre points and weights on [0, 1]."""
+    """Gauss-Legendre points and weights on [0, 1] (made once per order, read-only:
+    NumPy's ``leggauss`` takes 0.5-1 ms, and every model of a level sequence asks
+    for the same few orders)."""
     u, w = np.polynomial.legendre.leggauss(order)
-    return 0.5 * (u + 1.0), 0.5 * w
+    points, weights = 0.5 * (u + 1.0), 0.5 * w
+    points.flags.writeable = weights.flags.writeable = False
+    return points, weights
 
 
 #: Gauss points on each edge strip of a graded rule.
