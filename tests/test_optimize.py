@@ -10,7 +10,7 @@ import pytest
 from conftest import COARSE, PROBLEMS
 
 from mdo.aeroelastic.analysis import analyse_flutter
-from mdo.optimization.design import elevate, laminate_weight_vector
+from mdo.optimization.design import elevate, laminate_weight_vector, weight_neutral_moves
 from mdo.optimization.optimize import flutter_gradient, optimize, optimize_converged
 from mdo.optimization.sensitivities import DampingCallback, DampingSpec, damping_values
 from mdo.problem import ProblemError
@@ -173,15 +173,9 @@ def test_multistart_reaches_the_same_optimum(job, solved) -> None:
         assert res.beta == pytest.approx(solved.beta, rel=1e-8)
 
 
-def _at_bounds(x: np.ndarray, space) -> tuple[np.ndarray, np.ndarray]:
-    """(at the lower bound, at the upper bound) masks of x."""
-    room = 1e-6 * (space.upper - space.lower)
-    return x <= space.lower + room, x >= space.upper - room
-
-
 def _full_search(job) -> tuple[np.ndarray, Callable[[np.ndarray], float]]:
-    """(c, q): the laminate weight c . x of a design and its flutter q by a full search
-    (``analyse_flutter``) at a design that must be within the bounds."""
+    """(dW/dx, q): the laminate weight's gradient and the flutter q of a design by a full
+    search (``analyse_flutter``) at a design that must be within the bounds."""
     space, model = job.space, job.model
 
     def q(x: np.ndarray) -> float:
@@ -191,31 +185,41 @@ def _full_search(job) -> tuple[np.ndarray, Callable[[np.ndarray], float]]:
     return space.P.T @ laminate_weight_vector(model, model.aircraft.units.g), q
 
 
-def _weight_neutral_moves(
-    x: np.ndarray, space, c: np.ndarray, step: float
-) -> tuple[list[tuple[str, np.ndarray]], list[tuple[str, np.ndarray]]]:
-    """Moves of x that keep the laminate weight c . x and the bounds: (between free
-    variables, both signs; each variable at a bound into the interior, against the
-    first free variable).
+def _moves(job, x: np.ndarray, weights: np.ndarray) -> dict[str, list]:
+    """``weight_neutral_moves`` of 0.002 in (the problems have no angle variables) by kind."""
+    out: dict[str, list] = {"between": [], "off bound": []}
+    for move in weight_neutral_moves(job.space, x, weights, 0.002, 0.0):
+        out[move.kind].append(move)
+    return out
 
-    The variable moved first changes by ``step``, the free one by what keeps the weight.
-    """
-    low, up = _at_bounds(x, space)
-    free = np.flatnonzero(~low & ~up)
-    between, off_bound = [], []
-    for a in free:
-        for b in free[free > a]:
-            for sign in (1.0, -1.0):
-                d = np.zeros_like(x)
-                d[a], d[b] = sign * step, -sign * step * c[a] / c[b]
-                between.append((f"{space.names[a]} {sign:+g} vs {space.names[b]}", d))
-    f = free[0]
-    for i in np.flatnonzero(low | up):
-        sign = 1.0 if low[i] else -1.0
-        d = np.zeros_like(x)
-        d[i], d[f] = sign * step, -sign * step * c[i] / c[f]
-        off_bound.append((f"{space.names[i]} off its bound", d))
-    return between, off_bound
+
+def test_weight_neutral_moves_keep_the_weight_and_the_bounds() -> None:
+    """Two free thicknesses, one at its lower and one at its upper bound, an angle at its
+    upper bound and one free: every move keeps the weight and the bounds, the angle at a
+    bound moves only inward, and a thickness at a bound moves against the first free one."""
+    from mdo.optimization.design import DesignSpace
+
+    names = ("t0", "t1", "t2", "t3", "a0", "a1")
+    units = ("in", "in", "in", "in", "rad", "rad")
+    lower, upper = np.array([0.005] * 4 + [-0.5] * 2), np.array([0.25] * 4 + [0.5] * 2)
+    x = np.array([0.1, 0.005, 0.2, 0.25, 0.5, 0.1])
+    space = DesignSpace(names, units, np.eye(6), np.zeros(6), x, lower, upper, np.ones(6))
+    weights = np.array([300.0, 250.0, 200.0, 150.0, 0.0, 0.0])
+    moves = weight_neutral_moves(space, x, weights, 0.002, 0.01)
+    assert [(m.kind, m.label) for m in moves] == [
+        ("angle", "a0 -1 step"),
+        ("angle", "a1 +1 step"),
+        ("angle", "a1 -1 step"),
+        ("between", "t0 +1 step against t2"),
+        ("between", "t0 -1 step against t2"),
+        ("off bound", "t1 off its bound"),
+        ("off bound", "t3 off its bound"),
+    ]
+    for m in moves:
+        assert abs(weights @ m.dx) <= 1e-12 * weights.max()
+        assert np.all(x + m.dx >= lower) and np.all(x + m.dx <= upper)
+    assert moves[5].dx[1] == 0.002 and moves[5].dx[0] == pytest.approx(-0.002 * 250 / 300)
+    assert moves[6].dx[3] == -0.002 and moves[6].dx[0] > 0.0
 
 
 def test_no_move_that_keeps_the_weight_raises_the_flutter_q_of_a_full_search(job, solved) -> None:
@@ -236,16 +240,17 @@ def test_no_move_that_keeps_the_weight_raises_the_flutter_q_of_a_full_search(job
     x = solved.x
     q_star = q(x)
     assert q_star == pytest.approx(solved.optimum.q_flutter, rel=1e-12)
-    between, off_bound = _weight_neutral_moves(x, space, c, 0.002)
-    assert (len(between), len(off_bound)) == (2, 14)  # 2 free variables, 14 at bounds
-    changes = {label: q(x + d) / q_star - 1.0 for label, d in between + off_bound}
+    moves = _moves(job, x, c)
+    between = moves["between"]
+    assert (len(between), len(moves["off bound"])) == (2, 14)  # 2 free variables, 14 at bounds
+    changes = {m.label: q(x + m.dx) / q_star - 1.0 for m in between + moves["off bound"]}
     # measured: -2.9e-6 between the free variables, -1.3e-4 ... -1.5e-3 off a bound
     assert all(change < -1e-7 for change in changes.values()), changes
-    plus, minus = (changes[label] for label, _ in between)
+    plus, minus = (changes[m.label] for m in between)
     assert abs(plus - minus) <= 0.05 * abs(plus + minus)  # measured: 0.002
-    for label, d in between:
-        heavier = x + np.where(d > 0, d, 0.0)  # only the increase: more weight
-        assert q(heavier) > q_star, label
+    for m in between:
+        heavier = x + np.where(m.dx > 0, m.dx, 0.0)  # only the increase: more weight
+        assert q(heavier) > q_star, m.label
     # from the start: material from the tip trailing edge to the root leading edge
     tip_te, root_le = space.names.index("layer5.t[3,3]"), space.names.index("layer5.t[0,0]")
     d = np.zeros(space.size)
@@ -296,16 +301,16 @@ def test_no_lighter_move_keeps_the_required_flutter_q(min_weight) -> None:
     space = job.space
     assert [a for a in res.active if a.startswith("damping")] == ["damping[s=1, root 1]"]
     c, q = _full_search(job)
-    between, off_bound = _weight_neutral_moves(res.x, space, c, 0.002)
-    assert (len(between), len(off_bound)) == (0, 15)
-    low, up = _at_bounds(res.x, space)
-    (free,) = np.flatnonzero(~low & ~up)
+    moves = _moves(job, res.x, c)
+    assert (len(moves["between"]), len(moves["off bound"])) == (0, 15)
+    room = 1e-6 * (space.upper - space.lower)
+    (free,) = np.flatnonzero((res.x > space.lower + room) & (res.x < space.upper - room))
     lighter = np.zeros(space.size)
     lighter[free] = -0.002
     required = job.spec.q_required
     # measured: 2.9e-5 ... 1.7e-3 below off a bound
-    for label, d in [*off_bound, ("lighter", lighter)]:
-        assert q(res.x + d) < required * (1 - 1e-5), label
+    for label, dx in [*((m.label, m.dx) for m in moves["off bound"]), ("lighter", lighter)]:
+        assert q(res.x + dx) < required * (1 - 1e-5), label
     assert q(res.x - lighter) > required * (1 + 1e-5)  # and more material meets it
 
 

@@ -190,3 +190,63 @@ def laminate_weight_vector(model: StructuralModel, g: float) -> np.ndarray:
         E = layer.field.basis(quad.xi, quad.eta)
         w[sl] = 2.0 * g * 2.0 * layer.material.density * (quad.weight @ E)
     return w
+
+
+@dataclass(frozen=True)
+class Move:
+    """A small change of a design that keeps its laminate weight and its bounds.
+
+    Attributes
+    ----------
+    label : str
+        What moves, e.g. ``"layer5.t[0,1] off its bound"``.
+    kind : str
+        ``"angle"`` (one ply angle, either way), ``"between"`` (one free thickness
+        variable against another, either way) or ``"off bound"`` (a thickness variable at
+        a bound into the interior, against the first free one).
+    dx : np.ndarray
+        The change of x [problem units].
+    """
+
+    label: str
+    kind: str
+    dx: np.ndarray
+
+
+def weight_neutral_moves(
+    space: DesignSpace, x: np.ndarray, weights: np.ndarray, step: float, angle_step: float
+) -> list[Move]:
+    """The moves of a derivative-free check of an optimum x: each changes one variable
+    by ``step`` [length] (thickness) or ``angle_step`` [rad] (angle) and, for a thickness,
+    a free thickness variable by what keeps the weight ``weights @ x``
+    (``weights`` = dW/dx, ``P^T laminate_weight_vector``).
+
+    At a local optimum whose only active flutter constraint is the onset's, none of
+    them raises the flutter q (docs/optimization.md). A variable within 1e-6 of its
+    range from a bound counts as at the bound; with no free thickness variable there
+    are no thickness moves.
+    """
+    room = 1e-6 * (space.upper - space.lower)
+    low, up = x <= space.lower + room, x >= space.upper - room
+    angle = np.array([u == "rad" for u in space.units])
+    free = np.flatnonzero(~low & ~up & ~angle)
+    moves = []
+    for i in np.flatnonzero(angle):
+        for sign in (1.0, -1.0):
+            if not (up[i] if sign > 0 else low[i]):
+                dx = np.zeros(space.size)
+                dx[i] = sign * angle_step
+                moves.append(Move(f"{space.names[i]} {sign:+g} step", "angle", dx))
+    for a in free:
+        for b in free[free > a]:
+            for sign in (1.0, -1.0):
+                dx = np.zeros(space.size)
+                dx[a], dx[b] = sign * step, -sign * step * weights[a] / weights[b]
+                label = f"{space.names[a]} {sign:+g} step against {space.names[b]}"
+                moves.append(Move(label, "between", dx))
+    for i in np.flatnonzero((low | up) & ~angle) if free.size else ():
+        dx = np.zeros(space.size)
+        sign = 1.0 if low[i] else -1.0
+        dx[i], dx[free[0]] = sign * step, -sign * step * weights[i] / weights[free[0]]
+        moves.append(Move(f"{space.names[i]} off its bound", "off bound", dx))
+    return moves
