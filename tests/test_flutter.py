@@ -371,7 +371,7 @@ AN1_OPTIMUM_S8 = {
     "layer5.t[1,0]": 0.0759951751390043,
     "layer5.t[1,1]": 0.005000000000111125,
 }
-AN1_OPTIMUM_S8_Q = 1405.2057508349544
+AN1_OPTIMUM_S8_Q = 1405.2063315429143  # measured with 16-point edge strips
 
 
 def test_an_onset_followed_far_onto_the_unreduced_matrices_lists_no_truncated_crossings() -> None:
@@ -407,10 +407,10 @@ def test_every_listed_crossing_is_a_sign_change_of_the_unreduced_model(monkeypat
     searched = flutter_search(
         reduced, q, omega_scale(problem.aircraft), lambda_a_per_q(problem.aircraft)
     )
-    assert any(abs(c.q / 1462.19 - 1.0) < 1e-3 for c in searched.crossings)
+    assert any(abs(c.q / 1462.57 - 1.0) < 1e-3 for c in searched.crossings)
     res = analyse_flutter(model)
-    assert not any(abs(c.q / 1462.19 - 1.0) < 1e-2 for c in res.crossings)
-    assert any("1462.19 (onset, elastic mode 10)" in n for n in res.notes)
+    assert not any(abs(c.q / 1462.57 - 1.0) < 1e-2 for c in res.crossings)
+    assert any("1462.57 (onset, elastic mode 10)" in n for n in res.notes)
     full = aeroelastic(model, modes=None)
     later = [c for c in res.crossings if c.q > 0.0]
     assert later

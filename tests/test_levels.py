@@ -155,6 +155,39 @@ def test_automatic_gauss_rule_has_converged(name: str) -> None:
     assert np.max(np.abs(out[0] / out[1] - 1.0)) < 1e-7
 
 
+#: A random AN1 variant (benchmarks/random_designs.py, seed 21, design 6) whose edge layers
+#: 10-point strips under-integrated most: its flutter q by 2.9e-4 at 10x13.
+AN1_VARIANT = {
+    "planform.midchord_sweep_deg": 0.0,
+    "layers[2].angle_deg": 29.0,
+    "layers[3].angle_deg": 23.0,
+    "layers[4].angle_deg": -18.4,
+    "layers[5].angle_deg": 14.7,
+}
+
+
+@pytest.mark.parametrize("overrides", [{}, AN1_VARIANT], ids=["an1", "an1_variant"])
+def test_the_edge_strips_rule_has_converged(overrides: dict, monkeypatch) -> None:
+    """The edge strips of the Gauss rule (``quadrature.EDGE_POINTS``) against twice as many
+    points, at AN1's 10x13: the frequencies to 1e-7 and the flutter q to 2e-6 (measured
+    1.4e-8 and 1.5e-7; with the 10 points used until the eleventh session 2e-5 and
+    2.9e-4, which ``test_automatic_gauss_rule_has_converged`` could not see: it refines
+    the rule between the strips)."""
+    from mdo.aeroelastic.analysis import analyse_flutter
+    from mdo.structure import quadrature
+
+    problem = load_problem(PROBLEMS / "an1.toml", {**overrides, "ritz.terms": 130})
+    out = []
+    for points in (quadrature.EDGE_POINTS, 2 * quadrature.EDGE_POINTS):
+        monkeypatch.setattr(quadrature, "EDGE_POINTS", points)
+        model = build_structural_model(problem.aircraft, problem.flight)
+        modes = free_vibration(model)
+        out.append((modes.frequencies_hz[modes.rigid :][:8], analyse_flutter(model).q_flutter))
+    (f, q), (f_fine, q_fine) = out
+    assert np.max(np.abs(f / f_fine - 1.0)) < 1e-7
+    assert abs(q / q_fine - 1.0) < 2e-6
+
+
 def test_tensor_degrees_follow_the_planform() -> None:
     """A 5:1 strip gets more spanwise than chordwise functions, a square the same."""
     strip = load_problem(PROBLEMS / "checks/steel_strip.toml").aircraft.planform

@@ -27,7 +27,7 @@ from mdo.structure.model import (
     parameter_layout,
 )
 from mdo.structure.modes import free_vibration
-from mdo.structure.quadrature import graded_unit, trapezoid_quadrature
+from mdo.structure.quadrature import EDGE_POINTS, graded_unit, trapezoid_quadrature
 from mdo.structure.zones import (
     PlyRules,
     SizingGroup,
@@ -70,7 +70,8 @@ def test_graded_unit_without_breaks_is_the_previous_rule() -> None:
     """No breaks: exactly the three-piece rule (edge strip, interior, strip) as before."""
     for order, low, high in ((9, 0.0, 0.0), (12, 0.1, 0.1), (7, 0.0, 0.15)):
         u, w = graded_unit(order, low, high)
-        pieces_ = [(0.0, low, 10), (low, 1.0 - high, order), (1.0 - high, 1.0, 10)]
+        edge = EDGE_POINTS
+        pieces_ = [(0.0, low, edge), (low, 1.0 - high, order), (1.0 - high, 1.0, edge)]
         ref_u, ref_w = [], []
         for a, b, n in pieces_:
             if b > a:

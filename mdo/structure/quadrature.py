@@ -55,8 +55,13 @@ def gauss_unit(order: int) -> tuple[np.ndarray, np.ndarray]:
     return points, weights
 
 
-#: Gauss points on each edge strip of a graded rule.
-EDGE_POINTS = 10
+#: Gauss points on each edge strip of a graded rule (the strips carry the free-edge shear
+#: layers, exp(-d / l) over 12 l). Measured against 24 points (eleventh session): 10
+#: points under-integrate them at every level, the first frequencies by 1e-5 ... 8e-5 and
+#: the flutter q of a random AN1 variant by 2.9e-4 at 10x13 and 3.2e-3 at 24x31, an
+#: error common to all levels that no level-to-level estimate sees; 16 points leave
+#: below 5e-7 in q and 1e-8 in the frequencies (``tests/test_levels.py``).
+EDGE_POINTS = 16
 
 
 def graded_unit(
