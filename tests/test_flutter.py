@@ -371,7 +371,7 @@ AN1_OPTIMUM_S8 = {
     "layer5.t[1,0]": 0.0759951751390043,
     "layer5.t[1,1]": 0.005000000000111125,
 }
-AN1_OPTIMUM_S8_Q = 1405.2063315429143  # measured with 16-point edge strips
+AN1_OPTIMUM_S8_Q = 1405.206338302473  # measured with the strips of levels.strip_points
 
 
 def test_an_onset_followed_far_onto_the_unreduced_matrices_lists_no_truncated_crossings() -> None:

@@ -168,24 +168,48 @@ AN1_VARIANT = {
 
 @pytest.mark.parametrize("overrides", [{}, AN1_VARIANT], ids=["an1", "an1_variant"])
 def test_the_edge_strips_rule_has_converged(overrides: dict, monkeypatch) -> None:
-    """The edge strips of the Gauss rule (``quadrature.EDGE_POINTS``) against twice as many
-    points, at AN1's 10x13: the frequencies to 1e-7 and the flutter q to 2e-6 (measured
-    1.4e-8 and 1.5e-7; with the 10 points used until the eleventh session 2e-5 and
-    2.9e-4, which ``test_automatic_gauss_rule_has_converged`` could not see: it refines
-    the rule between the strips)."""
+    """The edge strips of the Gauss rule (``levels.strip_points``: 14 and 17 points here)
+    against twice as many points, at AN1's 10x13: the frequencies to 1e-7 and the flutter
+    q to 2e-6. With the 10 points used until the eleventh session the errors were 2e-5
+    and 2.9e-4, which ``test_automatic_gauss_rule_has_converged`` could not see: it
+    refines the rule between the strips."""
+    import mdo.structure.model as model_module
     from mdo.aeroelastic.analysis import analyse_flutter
-    from mdo.structure import quadrature
 
     problem = load_problem(PROBLEMS / "an1.toml", {**overrides, "ritz.terms": 130})
+    ritz = problem.aircraft.ritz
+    rule = levels.strip_points(
+        problem.aircraft.planform, ritz.edge_layers, ritz.edge_strips, ritz.degrees[0]
+    )
+    assert rule == (14, 17)
     out = []
-    for points in (quadrature.EDGE_POINTS, 2 * quadrature.EDGE_POINTS):
-        monkeypatch.setattr(quadrature, "EDGE_POINTS", points)
+    for points in (rule, tuple(2 * n for n in rule)):
+        monkeypatch.setattr(model_module, "strip_points", lambda *_, points=points: points)
         model = build_structural_model(problem.aircraft, problem.flight)
         modes = free_vibration(model)
         out.append((modes.frequencies_hz[modes.rigid :][:8], analyse_flutter(model).q_flutter))
     (f, q), (f_fine, q_fine) = out
     assert np.max(np.abs(f / f_fine - 1.0)) < 1e-7
     assert abs(q / q_fine - 1.0) < 2e-6
+
+
+def test_strip_points_follow_the_thinnest_layer_and_the_degree() -> None:
+    """OR1's strips are as wide as they were made for (STRIP_LAYERS decay lengths of
+    their layer) and its first level's degrees are low: EDGE_POINTS. The swept tapered
+    plate's chordwise strip is 24 decay lengths of its thinnest layer (13 points); the
+    off-axis square at degree 24 gets ceil(24 / 2) + 3 = 15."""
+    for name, terms, rule in (
+        ("or1.toml", None, (10, 10)),
+        ("checks/ge_swept_tapered.toml", None, (13, 10)),
+        ("checks/square_offaxis.toml", 576, (15, 15)),
+    ):
+        overrides = {} if terms is None else {"ritz.terms": terms}
+        aircraft = load_problem(PROBLEMS / name, overrides).aircraft
+        ritz = aircraft.ritz
+        points = levels.strip_points(
+            aircraft.planform, ritz.edge_layers, ritz.edge_strips, ritz.degrees[0]
+        )
+        assert points == rule, name
 
 
 def test_tensor_degrees_follow_the_planform() -> None:

@@ -329,5 +329,5 @@ def test_shipped_problem_keeps_its_settings() -> None:
     rules = problem.manufacturing
     assert rules.grid.size >= 12 and rules.layers == [5]
     assert problem.aircraft.ritz.label == "tensor 8x15+edge"
-    assert build_structural_model(problem.aircraft).quadrature.shape == (100, 56)
+    assert build_structural_model(problem.aircraft).quadrature.shape == (95, 56)
     assert cp.HIGHS in cp.installed_solvers()

@@ -821,7 +821,7 @@ class Coalescence:
         coalescence: about the same frequency, damping of the opposite sign).
     frequency_gap : float or None
         |Im lam_partner - Im lam| / |Im lam| at the onset (small for a true
-        coalescence).
+        coalescence); None when the critical root is real there.
     """
 
     critical: str
@@ -918,10 +918,11 @@ def coalescence(
     if not cand:
         return Coalescence(onset.label, "", c, None, complex(lam[c]))
     p = min(cand, key=lambda b: abs(lam[b].imag - lam[c].imag))
-    gap = abs(lam[p].imag - lam[c].imag) / abs(lam[c].imag)
-    return Coalescence(
-        onset.label, _name(sw.labels[p]), c, p, complex(lam[c]), complex(lam[p]), float(gap)
-    )
+    # a critical root on the real axis (an extreme input's round-off) has no frequency gap
+    size = abs(lam[c].imag)
+    gap = float(abs(lam[p].imag - lam[c].imag) / size) if size > 0.0 else None
+    partner = _name(sw.labels[p])
+    return Coalescence(onset.label, partner, c, p, complex(lam[c]), complex(lam[p]), gap)
 
 
 def mechanism(

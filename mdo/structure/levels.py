@@ -31,6 +31,7 @@ from mdo.structure.aircraft import RitzOptions
 from mdo.structure.basis import EdgeLayers
 from mdo.structure.laminate import Layer, fibre_angle_from_x, stiffness_fields
 from mdo.structure.planform import Planform
+from mdo.structure.quadrature import EDGE_POINTS
 
 #: Base degrees d of the tensor levels.
 TENSOR_DEGREES = (4, 5, 6, 7, 8, 10, 12, 14, 17, 20, 24)
@@ -58,6 +59,12 @@ STRIP_LAYERS = 12.0
 
 #: Widest graded strip (mapped coordinates).
 MAX_STRIP = 0.25
+
+#: Growth of an edge strip's Gauss points with the ratio of its width to the thinnest
+#: decay length along it, and its points beyond half the degree across it
+#: (``strip_points``).
+STRIP_POINTS_EXPONENT = 0.3
+STRIP_POINTS_OVER_HALF_DEGREE = 3
 
 
 def edge_layers(
@@ -93,6 +100,55 @@ def edge_layers(
         min(MAX_STRIP, STRIP_LAYERS * max(tip) / s) if tip is not None else 0.0,
     )
     return EdgeLayers(lead, trail, tip), strips
+
+
+def strip_points(
+    planform: Planform,
+    layers: EdgeLayers | None,
+    strips: tuple[float, float],
+    degrees: tuple[int, int] | None,
+) -> tuple[int, int]:
+    """Gauss points of the leading- and trailing-edge strips and of the tip strip.
+
+    A strip is ``STRIP_LAYERS`` decay lengths wide for the thickest layer along its edges,
+    and ``EDGE_POINTS`` integrate that layer next to low-degree polynomials. A strip
+    gets more points for two reasons:
+    - a thinner layer in the same strip is steeper there: the decay length varies along
+      an edge, and the leading and trailing edges share one width. This asks for
+      ceil(EDGE_POINTS (r / STRIP_LAYERS)^0.3) points, r the largest ratio of the strip's
+      physical width to a decay length at the ends of its edges;
+    - the w functions of degree p across the strip (the chordwise degree for the
+      leading- and trailing-edge strips, the spanwise one for the tip strip) ask for
+      ceil(p / 2) + 3.
+
+    The strip takes the larger count. Measured against 24 points in the eleventh session:
+    - with 10 points, AN1's first frequencies were 2e-5 off (r = 62: its trailing-edge
+      layer at the tip is 16 times thinner than its leading-edge one at the root);
+    - with 10 points, the flutter q of a random AN1 variant was 2.9e-4 off at 10x13 and
+      3.2e-3 at 24x31, and that of the off-axis square (r = 12) 1e-5 at 24x24;
+    - with 10 points, OR1 at 12x15 was within 1e-8.
+
+    That error is common to all levels, so no level-to-level estimate sees it
+    (``tests/test_levels.py``).
+    """
+
+    def count(ratios: list[float], degree: int) -> int:
+        growth = (max(ratios, default=STRIP_LAYERS) / STRIP_LAYERS) ** STRIP_POINTS_EXPONENT
+        steep = math.ceil(EDGE_POINTS * growth - 1e-9)
+        return max(EDGE_POINTS, steep, math.ceil(degree / 2) + STRIP_POINTS_OVER_HALF_DEGREE)
+
+    if layers is None:
+        return EDGE_POINTS, EDGE_POINTS
+    p, q = degrees or (0, 0)
+    chord = planform.chord(np.array([0.0, 1.0]))
+    chordwise = [
+        strips[0] * chord[k] / edge[k]
+        for edge in (layers.leading, layers.trailing)
+        if edge is not None
+        for k in (0, 1)
+    ]
+    tip = [strips[1] * planform.semi_span / length for length in layers.tip or ()]
+    return count(chordwise, p), count(tip, q)
 
 
 def tensor_degrees(planform: Planform, d: int) -> tuple[int, int]:

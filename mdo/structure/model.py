@@ -22,6 +22,7 @@ from mdo.structure.aircraft import Aircraft
 from mdo.structure.assembly import condense, elastic_stiffness, embed_rigid, mass_matrix
 from mdo.structure.basis import TrialSpace, trial_space
 from mdo.structure.laminate import fibre_angle_from_x, mass_per_area, stiffness_fields
+from mdo.structure.levels import strip_points
 from mdo.structure.quadrature import Quadrature, trapezoid_quadrature
 from mdo.structure.zones import field_breaks
 
@@ -369,7 +370,11 @@ def build_structural_model(aircraft: Aircraft, flight: Flight | None = None) -> 
     pf = aircraft.planform
     ritz = aircraft.ritz
     quad = trapezoid_quadrature(
-        pf, *ritz.quadrature, ritz.edge_strips, field_breaks(aircraft.layers)
+        pf,
+        *ritz.quadrature,
+        ritz.edge_strips,
+        field_breaks(aircraft.layers),
+        strip_points(pf, ritz.edge_layers, ritz.edge_strips, ritz.degrees and ritz.degrees[0]),
     )
     space = trial_space(pf, ritz.basis, ritz.size, quad.xi, quad.eta, ritz.edge_layers)
     layout = parameter_layout(aircraft)

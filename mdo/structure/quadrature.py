@@ -55,19 +55,20 @@ def gauss_unit(order: int) -> tuple[np.ndarray, np.ndarray]:
     return points, weights
 
 
-#: Gauss points on each edge strip of a graded rule (the strips carry the free-edge shear
-#: layers, exp(-d / l) over 12 l). Measured against 24 points (eleventh session): 10
-#: points under-integrate them at every level, the first frequencies by 1e-5 ... 8e-5 and
-#: the flutter q of a random AN1 variant by 2.9e-4 at 10x13 and 3.2e-3 at 24x31, an
-#: error common to all levels that no level-to-level estimate sees; 16 points leave
-#: below 5e-7 in q and 1e-8 in the frequencies (``tests/test_levels.py``).
-EDGE_POINTS = 16
+#: Gauss points on an edge strip as wide as it was made for (``levels.STRIP_LAYERS``
+#: decay lengths of its layer); ``levels.strip_points`` gives more to a strip beside a
+#: thinner layer.
+EDGE_POINTS = 10
 
 
 def graded_unit(
-    order: int, low: float, high: float, breaks: tuple[float, ...] = ()
+    order: int,
+    low: float,
+    high: float,
+    breaks: tuple[float, ...] = (),
+    strip: int = EDGE_POINTS,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Composite Gauss rule on [0, 1]: ``EDGE_POINTS`` on [0, low] and on [1 - high, 1],
+    """Composite Gauss rule on [0, 1]: ``strip`` points on [0, low] and on [1 - high, 1],
     ``order`` points in between (no strip where the width is 0).
 
     ``breaks`` (points inside (0, 1), e.g. the zone edges of a zoned laminate) split
@@ -86,7 +87,7 @@ def graded_unit(
         if b - a <= 1e-14:
             continue
         in_strip = b <= low + 1e-14 or a >= 1.0 - high - 1e-14
-        u, w = gauss_unit(EDGE_POINTS if in_strip else order)
+        u, w = gauss_unit(strip if in_strip else order)
         pieces.append((a + (b - a) * u, (b - a) * w))
     return np.concatenate([p[0] for p in pieces]), np.concatenate([p[1] for p in pieces])
 
@@ -97,6 +98,7 @@ def trapezoid_quadrature(
     order_eta: int,
     edges: tuple[float, float] = (0.0, 0.0),
     breaks: tuple[tuple[float, ...], tuple[float, ...]] = ((), ()),
+    strips: tuple[int, int] = (EDGE_POINTS, EDGE_POINTS),
 ) -> Quadrature:
     """Tensor Gauss rule with order_xi chordwise and order_eta spanwise points.
 
@@ -104,10 +106,12 @@ def trapezoid_quadrature(
     and trailing edges and b along the tip, for the edge-layer functions.
     ``breaks`` = (chordwise, spanwise) break points (the zone edges of zoned
     layers, ``mdo.structure.zones.field_breaks``): the rule is composite, with
-    order_xi (order_eta) points between consecutive breaks.
+    order_xi (order_eta) points between consecutive breaks. ``strips`` = the Gauss points
+    of the leading- and trailing-edge strips and of the tip strip
+    (``mdo.structure.levels.strip_points``).
     """
-    u, wu = graded_unit(order_xi, edges[0], edges[0], tuple(breaks[0]))
-    v, wv = graded_unit(order_eta, 0.0, edges[1], tuple(breaks[1]))
+    u, wu = graded_unit(order_xi, edges[0], edges[0], tuple(breaks[0]), strips[0])
+    v, wv = graded_unit(order_eta, 0.0, edges[1], tuple(breaks[1]), strips[1])
     xi, eta = (a.ravel() for a in np.meshgrid(u, v))
     w = (wv[:, None] * wu[None, :]).ravel()
     x, y = planform.to_physical(xi, eta)
