@@ -145,6 +145,13 @@ def test_or1_free_fe_is_converged(or1) -> None:
     assert max(check.frequency_errors) < 3e-3
     assert check.q_flutter_error < 3e-3
     assert [m.elements for m in check.meshes] == sorted(m.elements for m in check.meshes)
+    # the modal truncation of the FE q: the finest mesh on twice the basis modes
+    # (measured 1e-5 on OR1; 0.2 % on an AN1 variant that flutters above its sixth mode)
+    finest = check.meshes[-1]
+    assert finest.q_flutter_more_modes is not None and check.meshes[0].q_flutter_more_modes is None
+    truncation = abs(finest.q_flutter_more_modes / finest.q_flutter - 1.0)
+    assert check.q_flutter_truncation == truncation < 1e-4
+    assert check.q_flutter_error >= truncation
 
 
 def test_or1_free_fe_matches_ritz_n60(or1) -> None:

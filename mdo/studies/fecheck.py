@@ -72,6 +72,12 @@ W, RX, RY = 2, 3, 4
 DEFAULT_MESHES = (20, 40, 60)
 DEFAULT_BASIS_MODES = 60
 
+#: The finest mesh's flutter onset is also computed on this many times the basis modes;
+#: the relative change is the modal truncation of the FE q (``FECheck.q_flutter_truncation``).
+#: Measured (eleventh session): a random AN1 variant that flutters at 80 Hz, above its
+#: sixth mode, moves 0.2 % from 60 to 120 modes; OR1 moves 0.001 % (docs/verification.md).
+TRUNCATION_CHECK_FACTOR = 2
+
 #: Safety factor of Roache's grid convergence index.
 GCI_SAFETY = 1.25
 
@@ -758,6 +764,9 @@ class MeshResult:
         Frequency of the critical root [Hz].
     seconds : float
         Wall time of this mesh [s].
+    q_flutter_more_modes : float or None
+        The onset on ``TRUNCATION_CHECK_FACTOR`` times the basis modes (the finest mesh
+        only).
     """
 
     elements: int
@@ -766,6 +775,7 @@ class MeshResult:
     q_flutter: float | None
     flutter_frequency_hz: float | None
     seconds: float
+    q_flutter_more_modes: float | None = None
 
 
 @dataclass(frozen=True)
@@ -791,7 +801,10 @@ class FECheck:
     frequency_orders : list of float
         Observed convergence orders.
     q_flutter, q_flutter_error, q_flutter_order : float or None
-        Extrapolated onset q [force/length^2], its relative error estimate and order.
+        Extrapolated onset q [force/length^2], its relative error estimate (the mesh
+        extrapolation's plus the modal truncation's) and order.
+    q_flutter_truncation : float or None
+        |q on TRUNCATION_CHECK_FACTOR x the basis modes / q - 1| on the finest mesh.
     flutter_frequency_hz, flutter_frequency_error : float or None
         Extrapolated frequency of the critical root [Hz] and its relative error.
     basis_modes : int
@@ -815,6 +828,7 @@ class FECheck:
     flutter_frequency_error: float | None
     basis_modes: int
     seconds: float = field(default=0.0)
+    q_flutter_truncation: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary: nested lists and numbers, None for missing or NaN values."""
@@ -833,14 +847,23 @@ def _json_ready(value: Any) -> Any:
 
 
 def analyse_mesh(
-    aircraft: Any, flight: Any | None, n: int, modes: int, basis_modes: int
+    aircraft: Any,
+    flight: Any | None,
+    n: int,
+    modes: int,
+    basis_modes: int,
+    more_modes: int | None = None,
 ) -> MeshResult:
-    """Frequencies and flutter onset of one n x n mesh."""
+    """Frequencies and flutter onset of one n x n mesh (and the onset on ``more_modes``
+    basis modes, when given and there is one)."""
     start = time.perf_counter()
     plate = assemble(aircraft, flight, n)
     model = reduce_model(aircraft, flight, plate, basis_modes)
     freqs = natural_frequencies(model)[:modes]
     onset = flutter_onset(model, flight.q_max) if flight is not None else Onset(None, None)
+    more = None
+    if more_modes is not None and onset.q is not None:
+        more = flutter_onset(reduce_model(aircraft, flight, plate, more_modes), flight.q_max).q
     return MeshResult(
         n,
         model.dofs,
@@ -848,6 +871,7 @@ def analyse_mesh(
         onset.q,
         onset.frequency_hz,
         time.perf_counter() - start,
+        more,
     )
 
 
@@ -901,11 +925,21 @@ def fe_check(
     prob = load_problem(problem_path, overrides)
     aircraft, flight = prob.aircraft, prob.flight
     ns = sorted(int(n) for n in meshes)
-    results = [analyse_mesh(aircraft, flight, n, modes, basis_modes) for n in ns]
+    more = TRUNCATION_CHECK_FACTOR * basis_modes
+    results = [
+        analyse_mesh(aircraft, flight, n, modes, basis_modes, more if n == ns[-1] else None)
+        for n in ns
+    ]
     count = min(len(r.frequencies_hz) for r in results)
     freq = [richardson(ns, [r.frequencies_hz[i] for r in results]) for i in range(count)]
     qx = _extrapolate_optional(ns, [r.q_flutter for r in results])
     fx = _extrapolate_optional(ns, [r.flutter_frequency_hz for r in results])
+    finest = results[-1]
+    truncation = (
+        abs(finest.q_flutter_more_modes / finest.q_flutter - 1.0)
+        if finest.q_flutter and finest.q_flutter_more_modes is not None
+        else None
+    )
     return FECheck(
         problem=str(problem_path),
         name=aircraft.name,
@@ -916,12 +950,13 @@ def fe_check(
         frequency_errors=[e.error for e in freq],
         frequency_orders=[e.order for e in freq],
         q_flutter=qx.value if qx else None,
-        q_flutter_error=qx.error if qx else None,
+        q_flutter_error=qx.error + (truncation or 0.0) if qx else None,
         q_flutter_order=qx.order if qx else None,
         flutter_frequency_hz=fx.value if fx else None,
         flutter_frequency_error=fx.error if fx else None,
         basis_modes=basis_modes,
         seconds=time.perf_counter() - start,
+        q_flutter_truncation=truncation,
     )
 
 
@@ -992,6 +1027,12 @@ def fe_check_table(
             check.flutter_frequency_error,
         )
     )
+    if check.q_flutter_truncation is not None:
+        lines.append(
+            f"(FE q error: the mesh extrapolation's plus the modal truncation's,"
+            f" {100 * check.q_flutter_truncation:.3f} % from {check.basis_modes} to"
+            f" {TRUNCATION_CHECK_FACTOR * check.basis_modes} plate modes on the finest mesh)"
+        )
     lines += [
         "",
         "FE mesh convergence (n x n elements; inf: Richardson extrapolation, p: observed order):",
