@@ -546,10 +546,14 @@ def mass_centre(aircraft: Any, plate: PlateMatrices) -> float:
 
 
 def reduce_model(
-    aircraft: Any, flight: Any | None, plate: PlateMatrices, basis_modes: int
+    aircraft: Any,
+    flight: Any | None,
+    plate: PlateMatrices,
+    modes: tuple[np.ndarray, np.ndarray],
 ) -> ReducedModel:
-    """Project onto [plunge, pitch (free only), clamped modes] and add the fuselage."""
-    omega2, phi = clamped_modes(plate, basis_modes)
+    """Project onto [plunge, pitch (free only), clamped modes] and add the fuselage;
+    ``modes`` = (omega2, phi) of ``clamped_modes``."""
+    omega2, phi = modes
     free = aircraft.fuselage.boundary == "free"
     x_ref = float("nan")
     if free:
@@ -858,12 +862,13 @@ def analyse_mesh(
     basis modes, when given and there is one)."""
     start = time.perf_counter()
     plate = assemble(aircraft, flight, n)
-    model = reduce_model(aircraft, flight, plate, basis_modes)
+    omega2, phi = clamped_modes(plate, max(basis_modes, more_modes or 0))  # solved once
+    model = reduce_model(aircraft, flight, plate, (omega2[:basis_modes], phi[:, :basis_modes]))
     freqs = natural_frequencies(model)[:modes]
     onset = flutter_onset(model, flight.q_max) if flight is not None else Onset(None, None)
     more = None
     if more_modes is not None and onset.q is not None:
-        more = flutter_onset(reduce_model(aircraft, flight, plate, more_modes), flight.q_max).q
+        more = flutter_onset(reduce_model(aircraft, flight, plate, (omega2, phi)), flight.q_max).q
     return MeshResult(
         n,
         model.dofs,
@@ -925,7 +930,7 @@ def fe_check(
     prob = load_problem(problem_path, overrides)
     aircraft, flight = prob.aircraft, prob.flight
     ns = sorted(int(n) for n in meshes)
-    more = TRUNCATION_CHECK_FACTOR * basis_modes
+    more = TRUNCATION_CHECK_FACTOR * basis_modes if flight is not None else None
     results = [
         analyse_mesh(aircraft, flight, n, modes, basis_modes, more if n == ns[-1] else None)
         for n in ns
