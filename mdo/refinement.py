@@ -32,7 +32,13 @@ Measured on 35 random variants of OR1 and AN1 (sweep, taper, aspect ratio, ply
 angles) against the level three steps finer, the tail estimate alone missed five:
 the flutter q of an OR1 variant went 102.60, 102.07, 102.10 (its last change implied
 0.11 %, the true error was 0.16 %), and slow tails came out 1.15-1.45 times the
-estimate (docs/verification.md, "The estimate on random designs").
+estimate (docs/verification.md, "The estimate on random designs"). A last change of
+the flutter q below ``STALL`` = 0.1 times the one before is treated the same way: the
+algebraic model cannot shrink a change that fast, so that change is small by chance,
+errors of opposite sign cancelling as in an oscillation (the natural frequencies, which
+decrease monotonically with the level, have no such rule; an OR1 variant went
+54.81, 54.68, 54.680 on 6x7, 7x9 and 8x10+edge, its last change 0.002 % after 0.23 %,
+and converges to 54.649: 0.057 % off, against the floor's 0.05 %).
 
 An ``auto`` analysis starts at the file's level and refines until the
 estimate of the first elastic frequencies (or of the flutter q) is within the
@@ -84,6 +90,15 @@ FLOOR = 5e-4
 #: convergence index for three or more grids (P. J. Roache, "Perspective: a method for
 #: uniform reporting of grid refinement studies", J. Fluids Eng. 116, 1994, 405-413).
 SAFETY = 1.25
+
+#: Ratio of two consecutive level-to-level changes below which the last one counts as
+#: small by chance, and the estimate is at least half the range of the three levels, as
+#: for an oscillation (module docstring). At the level steps of the sequences (1.2-1.6x
+#: the w functions) the algebraic model with a <= A_DEFAULT shrinks a change by 0.6-0.85
+#: per level; a ratio of 0.1 takes a rate of about N^-5. Random OR1 variants stalled at
+#: 0.01-0.06 with true errors 1.15-1.34 times the estimate of their last change
+#: (docs/verification.md, "Seeds 23 and 24").
+STALL = 0.1
 
 #: Levels ``terms = "auto"`` computes at least before it may stop. The first levels of
 #: the sequence can be pre-asymptotic: an OR1 variant's flutter q went 116.83, 116.76,
@@ -179,12 +194,16 @@ def _changes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(np.isnan(d), np.inf, d)
 
 
-def error_bound(history: list[np.ndarray], sizes: list[int], index: int) -> np.ndarray:
+def error_bound(
+    history: list[np.ndarray], sizes: list[int], index: int, stall: float | None = STALL
+) -> np.ndarray:
     """Relative error estimate of ``history[index]`` from its neighbours (module docstring).
 
     ``history`` holds the quantities of consecutive nested levels, coarse to
     fine, all of one length, and ``sizes`` their numbers of w functions; NaN
-    marks a missing quantity (no flutter found).
+    marks a missing quantity (no flutter found). ``stall``: the ratio of the last two
+    changes below which the last one counts as small by chance (None: never, for
+    quantities that converge monotonically, ``refined_modes``).
     """
     if len(history) < 2:
         return np.full(len(history[index]), np.inf)
@@ -196,17 +215,21 @@ def error_bound(history: list[np.ndarray], sizes: list[int], index: int) -> np.n
     growth = (sizes[k] / sizes[k - 1]) ** a
     tail = d[k] / (growth - 1.0) * (growth if k > index else 1.0)
     est = np.maximum(FLOOR, np.maximum(d[k], SAFETY * tail))
-    return est if k < 2 else np.maximum(est, _oscillation(history[k - 2 : k + 1], index - k + 2))
+    if k < 2:
+        return est
+    stalls = np.zeros(len(d[k]), bool) if stall is None else d[k] < stall * d[k - 1]
+    return np.maximum(est, _unsettled(history[k - 2 : k + 1], stalls, index - k + 2))
 
 
-def _oscillation(three: list[np.ndarray], index: int) -> np.ndarray:
+def _unsettled(three: list[np.ndarray], stalls: np.ndarray, index: int) -> np.ndarray:
     """Half the range of three consecutive levels where they oscillate (the two changes of
-    opposite sign), relative to level ``index`` of the three; 0 where they are monotone."""
+    opposite sign) or ``stalls``, relative to level ``index`` of the three; 0 elsewhere
+    (module docstring)."""
     f0, f1, f2 = three
     with np.errstate(invalid="ignore", divide="ignore"):
         swings = (f2 - f1) * (f1 - f0) < 0.0
         half = 0.5 * (np.fmax(np.fmax(f0, f1), f2) - np.fmin(np.fmin(f0, f1), f2))
-        return np.where(swings, half / np.abs(three[index]), 0.0)
+        return np.where(swings | stalls, half / np.abs(three[index]), 0.0)
 
 
 def _exponent(d_coarse: np.ndarray, d_fine: np.ndarray, n0: int, n1: int, n2: int) -> np.ndarray:
@@ -318,6 +341,7 @@ def refine(
     analyse: Callable[[StructuralModel], R],
     quantities: Callable[[R], np.ndarray],
     continuation: Continuation[R, S] | None = None,
+    stall: float | None = STALL,
 ) -> Refined[R]:
     """Analyse ``aircraft`` on the levels its options ask for and estimate the error.
 
@@ -340,6 +364,8 @@ def refine(
         analysis does not give the continued quantities (another crossing, say), or
         gives nothing to continue from (``seed`` None), every level is analysed in full
         as without a continuation (each once: those analysed before are kept).
+    stall : float or None
+        ``error_bound``'s stall ratio (None: the quantities converge monotonically).
     """
 
     analysed: dict[str, _Run[R, S]] = {}  # the levels analysed in full, by label
@@ -363,12 +389,12 @@ def refine(
         return analysed[ac.ritz.label]
 
     if aircraft.ritz.auto:
-        runs, stopped = _auto_levels(aircraft, run, continuation is not None)
+        runs, stopped = _auto_levels(aircraft, run, continuation is not None, stall)
         last = runs[-1]
         if last.result is None:  # continued: the reported level is analysed in full
             runs[-1] = run(last.aircraft, model=last.model)
             if runs[-1].state is None or not _same(runs[-1].values, last.values):
-                runs, stopped = _auto_levels(aircraft, run, False)
+                runs, stopped = _auto_levels(aircraft, run, False, stall)
         index = len(runs) - 1
     else:
         level = run(aircraft)
@@ -387,7 +413,7 @@ def refine(
         if levels.index_of(aircraft.planform, aircraft.ritz) is None:  # no neighbours
             stopped = _off_sequence(aircraft.ritz, aircraft.planform)
     history = _aligned([r.values for r in runs])
-    err = error_bound(history, _sizes(runs), index)
+    err = error_bound(history, _sizes(runs), index, stall)
     est = Estimate(
         err,
         aircraft.ritz.tolerance,
@@ -411,12 +437,13 @@ def _off_sequence(ritz: RitzOptions, planform: Planform) -> str:
 
 
 def _auto_levels(
-    aircraft: Aircraft, run: Callable[..., _Run], continued: bool
+    aircraft: Aircraft, run: Callable[..., _Run], continued: bool, stall: float | None
 ) -> tuple[list[_Run], str]:
     """The levels of an ``auto`` procedure from the file's, refined until the estimate of
     the finest is within the tolerance after at least MIN_LEVELS levels (or the sequence
     ends, or the next level fails), and why it stopped above the tolerance ("" if not).
-    With ``continued`` each level after the first is continued from the one below."""
+    With ``continued`` each level after the first is continued from the one below;
+    ``stall`` is ``error_bound``'s."""
     runs = [run(aircraft)]
     while True:
         nxt = finer(runs[-1].aircraft)
@@ -430,7 +457,7 @@ def _auto_levels(
             # the finest levels of some planforms are ill-conditioned: report the
             # finest level that worked, with its estimate and the reason
             return runs, f"the next level, {nxt.ritz.label}, failed ({exc})"
-        err = error_bound(_aligned([r.values for r in runs]), _sizes(runs), len(runs) - 1)
+        err = error_bound(_aligned([r.values for r in runs]), _sizes(runs), len(runs) - 1, stall)
         if len(runs) >= MIN_LEVELS and float(np.max(err, initial=0.0)) <= aircraft.ritz.tolerance:
             return runs, ""
 
@@ -467,8 +494,13 @@ def flutter_q(result: FlutterResult) -> np.ndarray:
 
 
 def refined_modes(aircraft: Aircraft, flight: Flight | None = None) -> Refined[Modes]:
-    """Free vibration with the error of the first elastic frequencies estimated."""
-    return refine(aircraft, flight, free_vibration, elastic_frequencies)
+    """Free vibration with the error of the first elastic frequencies estimated.
+
+    Rayleigh-Ritz frequencies on nested spaces decrease monotonically with the level, and
+    a small change is no cancellation of errors of opposite sign: no stall rule (``STALL``;
+    on 434 random designs the frequency estimates bounded every error without it, the
+    largest at 0.69 of its estimate)."""
+    return refine(aircraft, flight, free_vibration, elastic_frequencies, stall=None)
 
 
 def refined_flutter(

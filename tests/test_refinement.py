@@ -24,7 +24,9 @@ from conftest import PROBLEMS, ROOT
 from mdo.aeroelastic.analysis import analyse_flutter, first_onset
 from mdo.problem import load_problem
 from mdo.refinement import (
+    A_DEFAULT,
     FLOOR,
+    SAFETY,
     Continuation,
     coarser,
     elastic_frequencies,
@@ -159,9 +161,28 @@ def test_an_oscillating_sequence_is_bounded_by_half_its_range() -> None:
     hist.append(np.array([102.09798947730953]))
     est = error_bound(hist, [37, 49, 63], 2)[0]
     assert est >= 0.5 * (102.59917520621778 - 102.07087757402336) / 102.09798947730953
-    # the same two changes in one direction: no oscillation, a smaller estimate
+    # the same two changes in one direction: the second is below STALL times the first,
+    # so it is small by chance (a stall) and bounded the same way
     monotone = [hist[0], hist[1], np.array([2 * 102.07087757402336 - 102.09798947730953])]
-    assert error_bound(monotone, [37, 49, 63], 2)[0] < est
+    half = 0.5 * (102.59917520621778 - monotone[2][0]) / monotone[2][0]
+    assert error_bound(monotone, [37, 49, 63], 2)[0] == pytest.approx(half, rel=1e-12)
+
+
+def test_a_stalled_sequence_is_bounded_by_half_its_range() -> None:
+    """The flutter q of an OR1 variant (seed 23, design 8 of benchmarks/random_designs.py)
+    on 5x6 ... 8x10+edge: its last change, 0.002 %, follows one of 0.23 %. The true error
+    of 8x10 is 0.057 % (54.6486 from 14x17 to 20x24+edge); the last change alone gave the
+    floor, 0.05 %. Half the range of the last three levels is 0.115 %."""
+    values = [53.56546818353317, 54.80569857630793, 54.681324943590795, 54.68008763308412]
+    hist = [np.array([v]) for v in values]
+    est = error_bound(hist, [30, 42, 63, 80], 3)[0]
+    assert est >= 54.68008763308412 / 54.6486 - 1.0
+    assert est == pytest.approx(0.5 * (values[1] - values[3]) / values[3], rel=1e-12)
+    # a last change of a tenth of the one before is not a stall: the implied tail
+    settled = [*hist[:3], np.array([values[2] - 0.1 * (values[1] - values[2])])]
+    d = (settled[2][0] - settled[3][0]) / settled[3][0]
+    tail = SAFETY * d / ((80 / 63) ** A_DEFAULT - 1.0)
+    assert error_bound(settled, [30, 42, 63, 80], 3)[0] == pytest.approx(tail, rel=1e-12)
 
 
 #: Random OR1 variants (sweep, taper, aspect ratio and four ply angles drawn by a spot
@@ -196,10 +217,19 @@ OSCILLATING = [
         "layers[4].angle_deg": -86.2,
         "layers[5].angle_deg": -19.0,
     },
+    {  # stalled (STALL): 101.07, 100.83, 100.815 on 6x6 ... 8x8+edge, 0.091 % off, 0.077 %
+        "planform.midchord_sweep_deg": -12.6,
+        "planform.taper_ratio": 0.449,
+        "planform.aspect_ratio": 2.16,
+        "layers[2].angle_deg": -51.5,
+        "layers[3].angle_deg": 74.2,
+        "layers[4].angle_deg": -45.9,
+        "layers[5].angle_deg": -9.9,
+    },
 ]
 
 
-@pytest.mark.parametrize("overrides", OSCILLATING, ids=["sweep17", "sweep10", "sweep30"])
+@pytest.mark.parametrize("overrides", OSCILLATING, ids=["sweep17", "sweep10", "sweep30", "stalled"])
 def test_estimate_bounds_the_error_of_oscillating_variants(overrides: dict) -> None:
     """The default flutter q and frequencies against the level three steps finer (whose
     own error only makes the measured one smaller: these levels converge from above)."""
