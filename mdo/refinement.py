@@ -95,9 +95,10 @@ SAFETY = 1.25
 #: small by chance, and the estimate is at least half the range of the three levels, as
 #: for an oscillation (module docstring). At the level steps of the sequences (1.2-1.6x
 #: the w functions) the algebraic model with a <= A_DEFAULT shrinks a change by 0.6-0.85
-#: per level; a ratio of 0.1 takes a rate of about N^-5. Random OR1 variants stalled at
-#: 0.01-0.06 with true errors 1.15-1.34 times the estimate of their last change
-#: (docs/verification.md, "Seeds 23 and 24").
+#: per level at equal steps (0.36 at a 1.5x step followed by a 1.2x one); a ratio of 0.1
+#: takes a rate of N^-5 at 1.5x steps, faster at smaller ones. Random OR1 variants
+#: stalled at 0.01-0.06 with true errors 1.15-1.34 times the estimate of their last
+#: change (docs/verification.md, "The stall rule").
 STALL = 0.1
 
 #: Levels ``terms = "auto"`` computes at least before it may stop. The first levels of
