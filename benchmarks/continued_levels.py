@@ -23,7 +23,7 @@ from threadpoolctl import threadpool_limits
 
 from mdo.aeroelastic.analysis import analyse_flutter
 from mdo.problem import ProblemError, load_problem
-from mdo.refinement import flutter_q, onset_continuation, refine
+from mdo.refinement import refined_flutter
 from mdo.structure.modes import AnalysisError
 
 WINGS = ("or1", "an1", "is1")
@@ -44,9 +44,9 @@ def compare(wing: str, overrides: dict[str, float]) -> str | None:
     ac, flight = problem.aircraft, problem.flight
     try:
         t0 = time.perf_counter()
-        cont = refine(ac, flight, analyse, flutter_q, onset_continuation())
+        cont = refined_flutter(ac, flight, analyse=analyse)
         t1 = time.perf_counter()
-        full = refine(ac, flight, analyse_flutter, flutter_q)
+        full = refined_flutter(ac, flight, continued=False)
         t2 = time.perf_counter()
     except AnalysisError as exc:
         return f"{wing} failed: {exc}"

@@ -60,7 +60,13 @@ from mdo.aeroelastic.flutter import FlutterResult, coalescence, mechanism  # noq
 from mdo.aeroelastic.roots import solve_roots  # noqa: E402
 from mdo.cli import main as mdo_main  # noqa: E402
 from mdo.problem import load_problem  # noqa: E402
-from mdo.refinement import flutter_q, refine, refined_modes  # noqa: E402
+from mdo.refinement import (  # noqa: E402
+    FLUTTER_STALL,
+    flutter_estimate,
+    flutter_values,
+    refine,
+    refined_modes,
+)
 from mdo.structure.aircraft import lambda_a_per_q  # noqa: E402
 from mdo.structure.levels import TENSOR_DEGREES, tensor_degrees  # noqa: E402
 from mdo.structure.model import StructuralModel, build_structural_model  # noqa: E402
@@ -236,19 +242,21 @@ def divergence_lambda_a(model: StructuralModel, mats: dict[str, Any]) -> float |
 
 
 def onset_q(res: FlutterResult) -> np.ndarray:
-    """[q] of the first onset with q > 0 (NaN: none), the quantity the flutter estimate covers.
+    """The quantities the flutter estimate covers (``mdo.refinement.flutter_values``:
+    q and the natural frequencies of the modes the mechanism names), with the q of the
+    first onset with q > 0 (NaN: none).
 
-    The same as ``mdo.refinement.flutter_q`` unless the aircraft is statically
-    unstable: its first onset (q = 0 on every level) has no relative change, so
-    the estimate (and an ``auto`` refinement) would never settle on it; the
-    estimate covers the first onset after it instead.
+    The same as ``flutter_values`` unless the aircraft is statically unstable: its first
+    onset (q = 0 on every level) has no relative change, so the estimate (and an
+    ``auto`` refinement) would never settle on it; the estimate covers the first onset
+    after it instead.
     """
+    values = flutter_values(res)
     if res.q_flutter != 0.0:
-        return flutter_q(res)
-    for c in res.crossings:
-        if c.kind == "onset" and c.q > 0.0:
-            return np.array([c.q])
-    return np.array([np.nan])
+        return values
+    later = (c.q for c in res.crossings if c.kind == "onset" and c.q > 0.0)
+    values[0] = next(later, np.nan)
+    return values
 
 
 def analyse(label: str, path: Path, overrides: dict[str, Any] | None = None) -> Outcome:
@@ -273,7 +281,14 @@ def analyse(label: str, path: Path, overrides: dict[str, Any] | None = None) -> 
             modes = rm.result
             out.f_error = [float(v) for v in rm.estimate.error[:3]]
             out.modes_level = rm.estimate.reported
-            fl = refine(ac, problem.flight, analyse_flutter, onset_q)
+            fl = refine(
+                ac,
+                problem.flight,
+                analyse_flutter,
+                onset_q,
+                stall=FLUTTER_STALL,
+                combine=flutter_estimate,
+            )
             model, res = fl.model, fl.result
             out.q_error = fl.estimate.worst
             out.level = fl.estimate.reported

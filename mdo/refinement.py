@@ -196,15 +196,19 @@ def _changes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def error_bound(
-    history: list[np.ndarray], sizes: list[int], index: int, stall: float | None = STALL
+    history: list[np.ndarray],
+    sizes: list[int],
+    index: int,
+    stall: float | np.ndarray | None = STALL,
 ) -> np.ndarray:
     """Relative error estimate of ``history[index]`` from its neighbours (module docstring).
 
     ``history`` holds the quantities of consecutive nested levels, coarse to
     fine, all of one length, and ``sizes`` their numbers of w functions; NaN
     marks a missing quantity (no flutter found). ``stall``: the ratio of the last two
-    changes below which the last one counts as small by chance (None: never, for
-    quantities that converge monotonically, ``refined_modes``).
+    changes below which the last one counts as small by chance, one for all quantities
+    or one each (None or 0: never, for quantities that converge monotonically,
+    ``refined_modes``).
     """
     if len(history) < 2:
         return np.full(len(history[index]), np.inf)
@@ -218,7 +222,8 @@ def error_bound(
     est = np.maximum(FLOOR, np.maximum(d[k], SAFETY * tail))
     if k < 2:
         return est
-    stalls = np.zeros(len(d[k]), bool) if stall is None else d[k] < stall * d[k - 1]
+    with np.errstate(invalid="ignore"):  # inf * 0 where a change is missing
+        stalls = np.zeros(len(d[k]), bool) if stall is None else d[k] < stall * d[k - 1]
     return np.maximum(est, _unsettled(history[k - 2 : k + 1], stalls, index - k + 2))
 
 
@@ -342,7 +347,8 @@ def refine(
     analyse: Callable[[StructuralModel], R],
     quantities: Callable[[R], np.ndarray],
     continuation: Continuation[R, S] | None = None,
-    stall: float | None = STALL,
+    stall: float | np.ndarray | None = STALL,
+    combine: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Refined[R]:
     """Analyse ``aircraft`` on the levels its options ask for and estimate the error.
 
@@ -365,9 +371,13 @@ def refine(
         analysis does not give the continued quantities (another crossing, say), or
         gives nothing to continue from (``seed`` None), every level is analysed in full
         as without a continuation (each once: those analysed before are kept).
-    stall : float or None
+    stall : float, array or None
         ``error_bound``'s stall ratio (None: the quantities converge monotonically).
+    combine : callable or None
+        Estimates of all the quantities -> the estimates reported (and compared with the
+        tolerance); None reports them all.
     """
+    reported = combine or (lambda err: err)
 
     analysed: dict[str, _Run[R, S]] = {}  # the levels analysed in full, by label
 
@@ -390,12 +400,12 @@ def refine(
         return analysed[ac.ritz.label]
 
     if aircraft.ritz.auto:
-        runs, stopped = _auto_levels(aircraft, run, continuation is not None, stall)
+        runs, stopped = _auto_levels(aircraft, run, continuation is not None, stall, reported)
         last = runs[-1]
         if last.result is None:  # continued: the reported level is analysed in full
             runs[-1] = run(last.aircraft, model=last.model)
             if runs[-1].state is None or not _same(runs[-1].values, last.values):
-                runs, stopped = _auto_levels(aircraft, run, False, stall)
+                runs, stopped = _auto_levels(aircraft, run, False, stall, reported)
         index = len(runs) - 1
     else:
         level = run(aircraft)
@@ -414,7 +424,7 @@ def refine(
         if levels.index_of(aircraft.planform, aircraft.ritz) is None:  # no neighbours
             stopped = _off_sequence(aircraft.ritz, aircraft.planform)
     history = _aligned([r.values for r in runs])
-    err = error_bound(history, _sizes(runs), index, stall)
+    err = reported(error_bound(history, _sizes(runs), index, stall))
     est = Estimate(
         err,
         aircraft.ritz.tolerance,
@@ -438,13 +448,17 @@ def _off_sequence(ritz: RitzOptions, planform: Planform) -> str:
 
 
 def _auto_levels(
-    aircraft: Aircraft, run: Callable[..., _Run], continued: bool, stall: float | None
+    aircraft: Aircraft,
+    run: Callable[..., _Run],
+    continued: bool,
+    stall: float | np.ndarray | None,
+    reported: Callable[[np.ndarray], np.ndarray],
 ) -> tuple[list[_Run], str]:
     """The levels of an ``auto`` procedure from the file's, refined until the estimate of
     the finest is within the tolerance after at least MIN_LEVELS levels (or the sequence
     ends, or the next level fails), and why it stopped above the tolerance ("" if not).
     With ``continued`` each level after the first is continued from the one below;
-    ``stall`` is ``error_bound``'s."""
+    ``stall`` is ``error_bound``'s, ``reported`` ``refine``'s ``combine``."""
     runs = [run(aircraft)]
     while True:
         nxt = finer(runs[-1].aircraft)
@@ -458,7 +472,8 @@ def _auto_levels(
             # the finest levels of some planforms are ill-conditioned: report the
             # finest level that worked, with its estimate and the reason
             return runs, f"the next level, {nxt.ritz.label}, failed ({exc})"
-        err = error_bound(_aligned([r.values for r in runs]), _sizes(runs), len(runs) - 1, stall)
+        history = _aligned([r.values for r in runs])
+        err = reported(error_bound(history, _sizes(runs), len(runs) - 1, stall))
         if len(runs) >= MIN_LEVELS and float(np.max(err, initial=0.0)) <= aircraft.ritz.tolerance:
             return runs, ""
 
@@ -489,9 +504,37 @@ def elastic_frequencies(modes: Modes, count: int = FREQUENCY_COUNT) -> np.ndarra
     return modes.frequencies_hz[modes.rigid : modes.rigid + count]
 
 
-def flutter_q(result: FlutterResult) -> np.ndarray:
-    """[q_flutter], NaN when the wing is stable up to q_max."""
-    return np.array([np.nan if result.q_flutter is None else result.q_flutter])
+def flutter_values(result: FlutterResult) -> np.ndarray:
+    """The quantities of a flutter estimate: [q_flutter, f_a, f_b], f_a and f_b the natural
+    frequencies [Hz] of the elastic modes its mechanism names (``elastic_modes``,
+    ascending; NaN where it names fewer, and all NaN without an onset)."""
+    from mdo.aeroelastic.analysis import elastic_modes
+
+    if result.q_flutter is None:
+        return np.full(3, np.nan)
+    return _named_values(result.q_flutter, elastic_modes(result), result.natural_hz)
+
+
+def _named_values(q: float, modes: tuple[int, ...], natural_hz: np.ndarray | None) -> np.ndarray:
+    """[q, f_a, f_b] of ``flutter_values`` from the indices of the named modes."""
+    f = [np.nan, np.nan]
+    for slot, j in enumerate(modes[:2]):
+        if natural_hz is not None and j < len(natural_hz):
+            f[slot] = float(natural_hz[j])
+    return np.array([q, *f])
+
+
+#: ``error_bound``'s stall ratio for each of ``flutter_values``: the q's (``STALL``), none
+#: for the natural frequencies (``refined_modes``).
+FLUTTER_STALL = np.array([STALL, 0.0, 0.0])
+
+
+def flutter_estimate(err: np.ndarray) -> np.ndarray:
+    """The reported estimate of ``flutter_values``: [that of q, but at least that of each
+    named natural frequency] (module docstring). A frequency estimate that is not finite
+    (a mode named on some levels only) is left out; q's own is kept as it is."""
+    named = err[1:][np.isfinite(err[1:])]
+    return np.array([max(float(err[0]), float(np.max(named, initial=0.0)))])
 
 
 def refined_modes(aircraft: Aircraft, flight: Flight | None = None) -> Refined[Modes]:
@@ -505,19 +548,40 @@ def refined_modes(aircraft: Aircraft, flight: Flight | None = None) -> Refined[M
 
 
 def refined_flutter(
-    aircraft: Aircraft, flight: Flight, q_max: float | None = None
+    aircraft: Aircraft,
+    flight: Flight,
+    q_max: float | None = None,
+    *,
+    analyse: Callable[[StructuralModel], FlutterResult] | None = None,
+    continued: bool = True,
 ) -> Refined[FlutterResult]:
-    """Flutter search with the error of the flutter (or divergence) q estimated."""
+    """Flutter search with the error of the flutter (or divergence) q estimated: at
+    least that of the natural frequencies of the modes its mechanism names
+    (``flutter_values``, ``flutter_estimate``).
+
+    ``analyse`` replaces the search of a level (default ``analyse_flutter`` to q_max);
+    ``continued = False`` searches every level (no ``onset_continuation``).
+    """
     from mdo.aeroelastic.analysis import analyse_flutter
 
     return refine(
-        aircraft, flight, lambda m: analyse_flutter(m, q_max=q_max), flutter_q, onset_continuation()
+        aircraft,
+        flight,
+        analyse or (lambda m: analyse_flutter(m, q_max=q_max)),
+        flutter_values,
+        onset_continuation() if continued else None,
+        stall=FLUTTER_STALL,
+        combine=flutter_estimate,
     )
 
 
 def onset_continuation() -> Continuation[FlutterResult, Onset]:
     """The ``Continuation`` of ``refined_flutter``: a level's first onset (``first_onset``)
-    followed onto another level (``continued_onset``), its quantity [q_flutter]."""
+    followed onto another level (``continued_onset``), its quantities those of
+    ``flutter_values``."""
     from mdo.aeroelastic.analysis import continued_onset, first_onset
 
-    return Continuation(first_onset, continued_onset, lambda onset: np.array([onset.q]))
+    def values(onset: Onset) -> np.ndarray:
+        return _named_values(onset.q, onset.modes, onset.natural_hz)
+
+    return Continuation(first_onset, continued_onset, values)

@@ -32,8 +32,7 @@ from mdo.refinement import (
     elastic_frequencies,
     error_bound,
     finer,
-    flutter_q,
-    onset_continuation,
+    flutter_values,
     refine,
     refined_flutter,
     refined_modes,
@@ -232,18 +231,19 @@ OSCILLATING = [
 @pytest.mark.parametrize("overrides", OSCILLATING, ids=["sweep17", "sweep10", "sweep30", "stalled"])
 def test_estimate_bounds_the_error_of_oscillating_variants(overrides: dict) -> None:
     """The default flutter q and frequencies against the level three steps finer (whose
-    own error only makes the measured one smaller: these levels converge from above)."""
+    own error only makes the measured one smaller: these levels converge from above); the
+    flutter estimate also bounds the natural frequencies of the modes it names."""
     problem = load_problem(PROBLEMS / "or1.toml", overrides)
     flutter = refined_flutter(problem.aircraft, problem.flight)
     modes = refined_modes(problem.aircraft)
-    for res, values in ((flutter, flutter_q), (modes, elastic_frequencies)):
+    for res, values in ((flutter, flutter_values), (modes, elastic_frequencies)):
         ac = res.model.aircraft
         for _ in range(3):
             ac = finer(ac)
         fine = build_structural_model(ac, problem.flight)
         ref = values(analyse_flutter(fine) if res is flutter else free_vibration(fine))
         got = values(res.result)
-        err = np.abs(got / ref[: len(got)] - 1.0)
+        err = np.nan_to_num(np.abs(got / ref[: len(got)] - 1.0))  # NaN: a mode not named
         assert np.all(err <= res.estimate.error[: len(err)]), (err, res.estimate.error)
 
 
@@ -472,11 +472,12 @@ def test_a_window_that_opens_on_a_continued_level_is_searched(angle: float, wind
         searches.append(model.aircraft.ritz.terms)
         return analyse_flutter(model)
 
-    res = refine(problem.aircraft, problem.flight, analyse, flutter_q, onset_continuation())
+    res = refined_flutter(problem.aircraft, problem.flight, analyse=analyse)
     terms = [ac.ritz.terms for ac in _levels_of(problem.aircraft, res.estimate.levels)]
     assert searches == ([terms[0], terms[3], terms[-1]] if window else [terms[0], terms[-1]])
     assert (res.result.mechanism == "body-freedom") == window
-    full = refine(problem.aircraft, problem.flight, analyse_flutter, flutter_q)
+    full = refined_flutter(problem.aircraft, problem.flight, continued=False)
     assert res.estimate.levels == full.estimate.levels
     assert res.result.q_flutter == full.result.q_flutter
-    assert np.allclose(np.ravel(res.estimate.history), np.ravel(full.estimate.history), rtol=1e-9)
+    history, full_history = np.ravel(res.estimate.history), np.ravel(full.estimate.history)
+    assert np.allclose(history, full_history, rtol=1e-9, equal_nan=True)

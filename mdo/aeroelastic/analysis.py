@@ -346,15 +346,39 @@ def analyse_flutter(
             notes,
         )
         if ae.basis is None:
-            return res
+            return _with_natural_hz(res, mats, model.free)
         full = full or _aeroelastic_of(model, mats, None)
         if _has_onset(res):
             on_full = onset_on_full(full, res)
         else:
             on_full = res if truncation_confirmed(full, res) else None
         if on_full is not None and not near_miss_unstable(full, res):
-            return later_crossings_on_full(full, on_full)
+            return _with_natural_hz(later_crossings_on_full(full, on_full), mats, model.free)
         modes = 2 * modes if 2 * modes < model.space.n_w else None
+
+
+#: Order up to which ``natural_hz`` computes every eigenvalue and keeps the first:
+#: measured (one BLAS thread, eigenvalues only) 1.95 against 2.97 ms for the subset of
+#: 34 at order 182 (OR1 12x15+edge), 12.1 against 11.7 ms at 376 (17x22).
+NATURAL_FULL_SOLVE = 400
+
+
+def natural_hz(M: np.ndarray, Kc: np.ndarray, free: bool) -> np.ndarray:
+    """The first FLUTTER_MODES elastic natural frequencies of the unreduced matrices [Hz]
+    (the rigid roots of a free aircraft left out; fewer when there are fewer)."""
+    k = 2 if free else 0
+    n = M.shape[0]
+    top = min(n, k + FLUTTER_MODES) - 1
+    if n <= NATURAL_FULL_SOLVE:
+        lam = definite_eigh(Kc, M, eigvals_only=True, check_finite=False)[: top + 1]
+    else:
+        lam = definite_eigh(Kc, M, eigvals_only=True, subset_by_index=[0, top])
+    return np.sqrt(np.clip(lam[k:], 0.0, None)) / (2.0 * math.pi)
+
+
+def _with_natural_hz(res: FlutterResult, mats: dict[str, Any], free: bool) -> FlutterResult:
+    """``res`` with the natural frequencies of the matrices it was found on."""
+    return dataclasses.replace(res, natural_hz=natural_hz(mats["M"], mats["Kc"], free))
 
 
 #: A damping maximum of a branch between two samples of the reduced search that its
@@ -440,11 +464,27 @@ class Onset:
         Its root [1/s].
     humps : tuple of _Hump
         The stable damping maxima below it that come near instability (HUMP_WATCH).
+    modes : tuple of int
+        Indices (from 0) of the elastic modes its mechanism names: the q = 0 modes of
+        the critical branch and of its coalescence partner, ascending (none for rigid
+        pitch).
+    natural_hz : np.ndarray or None
+        The level's elastic natural frequencies (``natural_hz``) [Hz].
     """
 
     q: float
     lam: complex
     humps: tuple[_Hump, ...] = ()
+    modes: tuple[int, ...] = ()
+    natural_hz: np.ndarray | None = None
+
+
+def elastic_modes(res: FlutterResult) -> tuple[int, ...]:
+    """Indices (from 0) of the elastic modes named by the critical and partner modes of
+    ``res`` (``elastic mode j`` is index j - 1), ascending."""
+    names = (res.critical_mode, res.partner_mode)
+    found = {int(n.split()[2]) - 1 for n in names if n.startswith("elastic mode ")}
+    return tuple(sorted(found))
 
 
 def first_onset(res: FlutterResult) -> Onset | None:
@@ -454,7 +494,7 @@ def first_onset(res: FlutterResult) -> Onset | None:
         return None
     onset = _onset_crossing(res)
     near = (h for h in _humps(res) if h.q < onset.q and h.peak >= -HUMP_WATCH * h.size)
-    return Onset(onset.q, onset.lam, tuple(near))
+    return Onset(onset.q, onset.lam, tuple(near), elastic_modes(res), res.natural_hz)
 
 
 def continued_onset(model: StructuralModel, onset: Onset) -> Onset | None:
@@ -489,7 +529,8 @@ def continued_onset(model: StructuralModel, onset: Onset) -> Onset | None:
         return None
     if got is None or not got[2] or got[0] <= 0.0:
         return None
-    return Onset(got[0], got[1], tuple(humps))
+    natural = natural_hz(full.M, full.Kc, full.free)
+    return Onset(got[0], got[1], tuple(humps), onset.modes, natural)
 
 
 def _followed_hump(full: Aeroelastic, hump: _Hump) -> _Hump | None:

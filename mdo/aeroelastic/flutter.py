@@ -1024,6 +1024,11 @@ class FlutterResult:
         Critical and partner branches with their roots at the onset.
     notes : tuple of str
         Warnings about the searched range (``searchable_range``).
+    natural_hz : np.ndarray or None
+        The first elastic natural frequencies of the unreduced matrices at q = 0 [Hz]
+        (``mdo.aeroelastic.analysis.analyse_flutter``; None from ``flutter_search`` alone).
+        The error estimate of the flutter q covers those of its critical mode and partner
+        (``mdo.refinement.flutter_values``).
     """
 
     q_flutter: float | None
@@ -1042,6 +1047,7 @@ class FlutterResult:
     partner_mode: str = ""
     coalescence: Coalescence | None = None
     notes: tuple[str, ...] = ()
+    natural_hz: np.ndarray | None = None
 
     @property
     def description(self) -> str:
