@@ -40,6 +40,12 @@ decrease monotonically with the level, have no such rule; an OR1 variant went
 54.81, 54.68, 54.680 on 6x7, 7x9 and 8x10+edge, its last change 0.002 % after 0.23 %,
 and converges to 54.649: 0.057 % off, against the floor's 0.05 %).
 
+The flutter q's estimate is at least that of the natural frequencies of the elastic
+modes its mechanism names (``flutter_values``, ``flutter_estimate``): the q of a random
+swept GE plate changed by 0.017 % from 7x9 to 8x10+edge, an estimate of 0.11 %, while
+the first frequency was still 0.35 % off and the q 0.22 % (FE 4.6254, 8x10 4.6355).
+Errors of opposite sign can cancel in q, not in the frequencies it is made of.
+
 An ``auto`` analysis starts at the file's level and refines until the
 estimate of the first elastic frequencies (or of the flutter q) is within the
 tolerance, after at least ``MIN_LEVELS`` levels, and reports the finest level it

@@ -26,12 +26,14 @@ from mdo.problem import load_problem
 from mdo.refinement import (
     A_DEFAULT,
     FLOOR,
+    FLUTTER_STALL,
     SAFETY,
     Continuation,
     coarser,
     elastic_frequencies,
     error_bound,
     finer,
+    flutter_estimate,
     flutter_values,
     refine,
     refined_flutter,
@@ -182,6 +184,48 @@ def test_a_stalled_sequence_is_bounded_by_half_its_range() -> None:
     d = (settled[2][0] - settled[3][0]) / settled[3][0]
     tail = SAFETY * d / ((80 / 63) ** A_DEFAULT - 1.0)
     assert error_bound(settled, [30, 42, 63, 80], 3)[0] == pytest.approx(tail, rel=1e-12)
+
+
+#: A random swept GE plate (``problems/checks/ge_swept_tapered.toml`` varied): its
+#: flutter q stalls on the first four levels while the frequencies of the two modes
+#: that coalesce are still far off.
+SWEPT_PLATE = {
+    "planform.le_sweep_deg": 3.7,
+    "planform.tip_chord": 38.7,
+    "planform.semi_span": 55.1,
+    "layers[1].angle_deg": -31.6,
+    "flight.q_max": 60.0,
+}
+
+#: Its flutter q from the independent FE model (``fe_check``, meshes 40, 60 and 80,
+#: Richardson) and that extrapolation's uncertainty.
+SWEPT_PLATE_FE_Q, SWEPT_PLATE_FE_ERROR = 4.625397564187631, 0.0005989554549702665
+
+
+def test_a_q_that_settles_before_its_frequencies_is_not_taken_for_converged() -> None:
+    """The plate's q on 5x6 ... 8x10+edge: 4.6619, 4.6337, 4.6363, 4.6355 (its own
+    estimate 0.11 %), while f1 goes 5.567, 5.534, 5.519, 5.508 Hz (converged 5.488). The
+    q of 8x10 is 0.22 % from the FE's; the estimate of f1, 1.9 %, bounds it."""
+    sizes = [30, 42, 63, 80]
+    q = [4.66191433, 4.63373519, 4.63628818, 4.63551935]
+    f1 = [5.56657809, 5.53428248, 5.5186523, 5.50774449]
+    f2 = [17.648394, 17.5762319, 17.56519282, 17.56045904]
+    hist = [np.array(v) for v in zip(q, f1, f2, strict=True)]
+    err = error_bound(hist, sizes, 3, FLUTTER_STALL)
+    assert err[0] < abs(q[3] / SWEPT_PLATE_FE_Q - 1.0)  # q's own estimate misses it
+    assert flutter_estimate(err)[0] == err[1] >= abs(q[3] / SWEPT_PLATE_FE_Q - 1.0)
+    # a frequency estimate that is not finite is left out
+    assert flutter_estimate(np.array([1e-3, np.inf, 2e-3]))[0] == 2e-3
+
+
+def test_the_default_flutter_q_of_the_plate_is_within_its_estimate_of_the_fe() -> None:
+    """``auto`` goes on until the named frequencies are within the tolerance (17x21+edge)."""
+    problem = load_problem(PROBLEMS / "checks" / "ge_swept_tapered.toml", SWEPT_PLATE)
+    res = refined_flutter(problem.aircraft, problem.flight)
+    assert res.estimate.within_tolerance and res.estimate.levels[3] == "tensor 8x10+edge"
+    assert len(res.estimate.levels) > 4
+    err = abs(res.result.q_flutter / SWEPT_PLATE_FE_Q - 1.0)
+    assert err <= res.estimate.worst + SWEPT_PLATE_FE_ERROR
 
 
 #: Random OR1 variants (sweep, taper, aspect ratio and four ply angles drawn by a spot
