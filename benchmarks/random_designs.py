@@ -10,6 +10,8 @@ above, so the measured error is, if anything, smaller than the true one). Prints
 row per design and a summary per wing: the designs whose error exceeds the estimate,
 the largest error / estimate and the largest errors.
 
+``--wings ge,t300`` varies two clamped plates instead (``PLATES``, ``plate_variant``).
+
 With ``--fe`` the default analysis is also compared with the independent Mindlin
 finite-element model of ``mdo check`` (``mdo.studies.fecheck``, meshes 20, 40, 60 with
 Richardson extrapolation, about 5 s a design): the largest Ritz - FE difference of the
@@ -44,9 +46,38 @@ ROOT = Path(__file__).resolve().parents[1]
 REFERENCE_STEPS = 3
 
 
+#: Clamped plates varied besides the wings (``--wings ge,t300``): their problem files.
+PLATES = {"ge": "checks/ge_swept_tapered", "t300": "checks/t300_pm45"}
+
+
+def problem_file(wing: str) -> Path:
+    """The problem file of a wing (``problems/<wing>.toml``) or of a plate (``PLATES``)."""
+    return ROOT / "problems" / f"{PLATES.get(wing, wing)}.toml"
+
+
+def plate_variant(rng: random.Random, plate: str) -> dict[str, float]:
+    """Random overrides of one of the ``PLATES``, searched to q = 60: the swept tapered GE
+    plate's leading-edge sweep (-30 ... 45 deg), tip chord (10 ... 40 in, root 40),
+    semi-span (40 ... 120 in) and fibre angle; the T300 laminate's four ply angles and
+    semi-span (3 ... 12 in, chord 3)."""
+    if plate == "ge":
+        ov = {
+            "planform.le_sweep_deg": round(rng.uniform(-30, 45), 1),
+            "planform.tip_chord": round(rng.uniform(10, 40), 1),
+            "planform.semi_span": round(rng.uniform(40, 120), 1),
+            "layers[1].angle_deg": round(rng.uniform(-90, 90), 1),
+        }
+    else:
+        ov = {f"layers[{j}].angle_deg": round(rng.uniform(-90, 90), 1) for j in range(1, 5)}
+        ov["planform.semi_span"] = round(rng.uniform(3, 12), 2)
+    return ov | {"flight.q_max": 60.0}
+
+
 def variant(rng: random.Random, wing: str) -> dict[str, float]:
-    """Random overrides of one design of ``problems/<wing>.toml``."""
-    data = tomllib.loads((ROOT / "problems" / f"{wing}.toml").read_text())
+    """Random overrides of one design of ``problems/<wing>.toml`` (or of a plate)."""
+    if wing in PLATES:
+        return plate_variant(rng, wing)
+    data = tomllib.loads(problem_file(wing).read_text())
     ov = {"planform.midchord_sweep_deg": round(rng.uniform(-30.0, 30.0), 1)}
     if wing != "an1":
         ov["planform.taper_ratio"] = round(rng.uniform(0.25, 1.0), 3)
@@ -74,7 +105,7 @@ def check(wing: str, overrides: dict[str, float]) -> dict | None:
     ``reference`` says why there is no error when the reference level is missing or
     fails: the finest levels of some planforms are ill-conditioned)."""
     try:
-        problem = load_problem(ROOT / "problems" / f"{wing}.toml", overrides)
+        problem = load_problem(problem_file(wing), overrides)
     except ProblemError:
         return None
     flutter = refined_flutter(problem.aircraft, problem.flight)
@@ -106,7 +137,7 @@ def check(wing: str, overrides: dict[str, float]) -> dict | None:
 
 def against_fe(wing: str, overrides: dict[str, float], r: dict) -> str:
     """Largest Ritz - FE differences of one design's default analysis (``--fe``)."""
-    fe = fe_check(ROOT / "problems" / f"{wing}.toml", (20, 40, 60), overrides=overrides)
+    fe = fe_check(problem_file(wing), (20, 40, 60), overrides=overrides)
     f = r["f"]
     n = min(len(f), len(fe.frequencies_hz))
     df = float(np.max(np.abs(f[:n] / np.asarray(fe.frequencies_hz[:n]) - 1.0)))
