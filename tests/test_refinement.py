@@ -202,6 +202,23 @@ SWEPT_PLATE = {
 SWEPT_PLATE_FE_Q, SWEPT_PLATE_FE_ERROR = 4.625397564187631, 0.0005989554549702665
 
 
+@pytest.mark.parametrize("name", ["or1", "checks/steel_strip"])
+def test_the_frequencies_a_flutter_estimate_covers_are_the_natural_frequencies(name) -> None:
+    """``FlutterResult.natural_hz`` (eigenvalues only, on the unreduced matrices) are the
+    elastic frequencies of ``free_vibration``, and ``flutter_values`` picks those of the
+    modes the mechanism names (OR1: bending-torsion of modes 1 and 2; the strip too)."""
+    problem = load_problem(PROBLEMS / f"{name}.toml", {"ritz.terms": 63})
+    model = build_structural_model(problem.aircraft, problem.flight)
+    res = analyse_flutter(model)
+    f = elastic_frequencies(free_vibration(model), 32)
+    assert np.allclose(res.natural_hz[: len(f)], f, rtol=1e-10, atol=0.0)
+    assert (res.critical_mode, res.partner_mode) in {
+        ("elastic mode 1", "elastic mode 2"),
+        ("elastic mode 2", "elastic mode 1"),
+    }
+    assert np.array_equal(flutter_values(res), [res.q_flutter, *res.natural_hz[:2]])
+
+
 def test_a_q_that_settles_before_its_frequencies_is_not_taken_for_converged() -> None:
     """The plate's q on 5x6 ... 8x10+edge: 4.6619, 4.6337, 4.6363, 4.6355 (its own
     estimate 0.11 %), while f1 goes 5.567, 5.534, 5.519, 5.508 Hz (converged 5.488). The
