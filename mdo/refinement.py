@@ -548,8 +548,9 @@ def refined_modes(aircraft: Aircraft, flight: Flight | None = None) -> Refined[M
 
     Rayleigh-Ritz frequencies on nested spaces decrease monotonically with the level, and
     a small change is no cancellation of errors of opposite sign: no stall rule (``STALL``;
-    on 434 random designs the frequency estimates bounded every error without it, the
-    largest at 0.69 of its estimate)."""
+    on 434 random wings the frequency estimates bounded every error without it, the
+    largest at 0.69 of its estimate; random clamped plates came up to 1.23 times theirs,
+    from irregular sequences that the rule would not catch either: docs/verification.md)."""
     return refine(aircraft, flight, free_vibration, elastic_frequencies, stall=None)
 
 
