@@ -64,6 +64,7 @@ from mdo.refinement import (  # noqa: E402
     FLUTTER_STALL,
     flutter_estimate,
     flutter_values,
+    frequencies_kept,
     refine,
     refined_modes,
 )
@@ -284,7 +285,7 @@ def analyse(label: str, path: Path, overrides: dict[str, Any] | None = None) -> 
             fl = refine(
                 ac,
                 problem.flight,
-                analyse_flutter,
+                frequencies_kept(analyse_flutter),
                 onset_q,
                 stall=FLUTTER_STALL,
                 combine=flutter_estimate,

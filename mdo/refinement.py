@@ -566,20 +566,33 @@ def refined_flutter(
     least that of the natural frequencies of the modes its mechanism names
     (``flutter_values``, ``flutter_estimate``).
 
-    ``analyse`` replaces the search of a level (default ``analyse_flutter`` to q_max);
+    ``analyse`` replaces the search of a level (default ``analyse_flutter`` to q_max; either
+    way its results get their natural frequencies, ``frequencies_kept``);
     ``continued = False`` searches every level (no ``onset_continuation``).
     """
     from mdo.aeroelastic.analysis import analyse_flutter
 
+    search = analyse or (lambda m: analyse_flutter(m, q_max=q_max))
     return refine(
         aircraft,
         flight,
-        analyse or (lambda m: analyse_flutter(m, q_max=q_max)),
+        frequencies_kept(search),
         flutter_values,
         onset_continuation() if continued else None,
         stall=FLUTTER_STALL,
         combine=flutter_estimate,
     )
+
+
+def frequencies_kept(
+    analyse: Callable[[StructuralModel], FlutterResult],
+) -> Callable[[StructuralModel], FlutterResult]:
+    """``analyse`` with the natural frequencies that ``flutter_values`` reads attached to
+    each result (``with_natural_hz``): only the error estimate needs them, so the other
+    flutter analyses (the envelope's altitudes, the optimizer's checks) skip the solve."""
+    from mdo.aeroelastic.analysis import with_natural_hz
+
+    return lambda model: with_natural_hz(analyse(model), model)
 
 
 def onset_continuation() -> Continuation[FlutterResult, Onset]:

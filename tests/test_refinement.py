@@ -35,6 +35,7 @@ from mdo.refinement import (
     finer,
     flutter_estimate,
     flutter_values,
+    frequencies_kept,
     refine,
     refined_flutter,
     refined_modes,
@@ -43,6 +44,10 @@ from mdo.structure.model import build_structural_model
 from mdo.structure.modes import AnalysisError, free_vibration
 
 DATA = Path(__file__).parent / "data"
+
+
+#: A full flutter search with the natural frequencies its estimate covers.
+search_with_frequencies = frequencies_kept(analyse_flutter)
 
 
 def _peer_cases() -> list[tuple[str, dict]]:
@@ -204,12 +209,13 @@ SWEPT_PLATE_FE_Q, SWEPT_PLATE_FE_ERROR = 4.625397564187631, 0.000598955454970266
 
 @pytest.mark.parametrize("name", ["or1", "checks/steel_strip"])
 def test_the_frequencies_a_flutter_estimate_covers_are_the_natural_frequencies(name) -> None:
-    """``FlutterResult.natural_hz`` (eigenvalues only, on the unreduced matrices) are the
+    """``FlutterResult.natural_hz`` (eigenvalues only, on the unreduced matrices, as
+    ``refined_flutter`` keeps them: ``frequencies_kept``) are the
     elastic frequencies of ``free_vibration``, and ``flutter_values`` picks those of the
     modes the mechanism names (OR1: bending-torsion of modes 1 and 2; the strip too)."""
     problem = load_problem(PROBLEMS / f"{name}.toml", {"ritz.terms": 63})
     model = build_structural_model(problem.aircraft, problem.flight)
-    res = analyse_flutter(model)
+    res = search_with_frequencies(model)
     f = elastic_frequencies(free_vibration(model), 32)
     assert np.allclose(res.natural_hz[: len(f)], f, rtol=1e-10, atol=0.0)
     assert (res.critical_mode, res.partner_mode) in {
@@ -302,7 +308,7 @@ def test_estimate_bounds_the_error_of_oscillating_variants(overrides: dict) -> N
         for _ in range(3):
             ac = finer(ac)
         fine = build_structural_model(ac, problem.flight)
-        ref = values(analyse_flutter(fine) if res is flutter else free_vibration(fine))
+        ref = values(search_with_frequencies(fine) if res is flutter else free_vibration(fine))
         got = values(res.result)
         err = np.nan_to_num(np.abs(got / ref[: len(got)] - 1.0))  # NaN: a mode not named
         assert np.all(err <= res.estimate.error[: len(err)]), (err, res.estimate.error)

@@ -346,14 +346,14 @@ def analyse_flutter(
             notes,
         )
         if ae.basis is None:
-            return _with_natural_hz(res, mats, model.free)
+            return res
         full = full or _aeroelastic_of(model, mats, None)
         if _has_onset(res):
             on_full = onset_on_full(full, res)
         else:
             on_full = res if truncation_confirmed(full, res) else None
         if on_full is not None and not near_miss_unstable(full, res):
-            return _with_natural_hz(later_crossings_on_full(full, on_full), mats, model.free)
+            return later_crossings_on_full(full, on_full)
         modes = 2 * modes if 2 * modes < model.space.n_w else None
 
 
@@ -376,9 +376,11 @@ def natural_hz(M: np.ndarray, Kc: np.ndarray, free: bool) -> np.ndarray:
     return np.sqrt(np.clip(lam[k:], 0.0, None)) / (2.0 * math.pi)
 
 
-def _with_natural_hz(res: FlutterResult, mats: dict[str, Any], free: bool) -> FlutterResult:
-    """``res`` with the natural frequencies of the matrices it was found on."""
-    return dataclasses.replace(res, natural_hz=natural_hz(mats["M"], mats["Kc"], free))
+def with_natural_hz(res: FlutterResult, model: StructuralModel) -> FlutterResult:
+    """``res``, an analysis of ``model`` at its nominal design, with the natural frequencies
+    of its unreduced matrices (``natural_hz``; ``model.evaluate`` keeps the analysis's)."""
+    mats = model.evaluate()
+    return dataclasses.replace(res, natural_hz=natural_hz(mats["M"], mats["Kc"], model.free))
 
 
 #: A damping maximum of a branch between two samples of the reduced search that its

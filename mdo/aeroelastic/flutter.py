@@ -1025,10 +1025,10 @@ class FlutterResult:
     notes : tuple of str
         Warnings about the searched range (``searchable_range``).
     natural_hz : np.ndarray or None
-        The first elastic natural frequencies of the unreduced matrices at q = 0 [Hz]
-        (``mdo.aeroelastic.analysis.analyse_flutter``; None from ``flutter_search`` alone).
-        The error estimate of the flutter q covers those of its critical mode and partner
-        (``mdo.refinement.flutter_values``).
+        The first elastic natural frequencies of the unreduced matrices at q = 0 [Hz], for
+        the error estimate of the flutter q, which covers those of its critical mode and
+        partner (set by ``mdo.aeroelastic.analysis.with_natural_hz`` in
+        ``mdo.refinement.refined_flutter``; None elsewhere).
     """
 
     q_flutter: float | None
